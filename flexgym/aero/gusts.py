@@ -280,7 +280,9 @@ class OneMinusCosineGust(FrozenGust):
     def profile(self, s: np.ndarray) -> np.ndarray:
         s = np.asarray(s, dtype=float)
         inside = (s >= 0.0) & (s <= 2.0 * self.gradient)
-        return np.where(inside, 0.5 * self.amplitude * (1.0 - np.cos(np.pi * s / self.gradient)), 0.0)
+        return np.where(
+            inside, 0.5 * self.amplitude * (1.0 - np.cos(np.pi * s / self.gradient)), 0.0
+        )
 
     @classmethod
     def from_cs25(
@@ -422,16 +424,20 @@ def design_gust_velocity(
 
 
 def isa_density_ratio(altitude: float) -> float:
-    """ISA density ratio rho / rho0 for 0-20000 m geopotential altitude (US Std. Atm. 1976).
+    """ISA density ratio rho / rho0 for 0-20000 m geometric altitude (US Std. Atm. 1976).
 
-    Troposphere (T = 288.15 K - 6.5 K/km h) to 11 km, isothermal 216.65 K layer above.
+    The geometric altitude h is converted to geopotential H = r0 h / (r0 + h),
+    r0 = 6356766 m; troposphere T = 288.15 K - 6.5 K/km H to H = 11 km, isothermal
+    216.65 K above. rho(20 km) = 0.08891 kg/m^3.
     """
     h = _finite(altitude, "altitude")
     if not 0.0 <= h <= 20000.0:
         raise ValueError(f"isa_density_ratio covers 0-20000 m, got {h} m")
+    r0 = 6356766.0
+    hg = r0 * h / (r0 + h)  # geopotential altitude [m]
     g0, r_air, lapse, t0 = 9.80665, 287.05287, 0.0065, 288.15
     expo = g0 / (r_air * lapse) - 1.0  # rho ~ T^(g/(R lambda) - 1) in a linear-lapse layer
-    if h <= 11000.0:
-        return (1.0 - lapse * h / t0) ** expo
+    if hg <= 11000.0:
+        return (1.0 - lapse * hg / t0) ** expo
     t11 = t0 - lapse * 11000.0
-    return (t11 / t0) ** expo * math.exp(-g0 * (h - 11000.0) / (r_air * t11))
+    return (t11 / t0) ** expo * math.exp(-g0 * (hg - 11000.0) / (r_air * t11))
