@@ -1,0 +1,21 @@
+"""Aerodynamics: vortex lattices, Biot-Savart kernels, nonlinear UVLM, loads."""
+
+from .biot_savart import induced_velocity, normalwash_matrix
+from .errors import AeroSolverError
+from .forces import AeroForces
+from .lattice import Surface, chordwise_fractions, section_offsets, straight_stations, vertex_grid
+from .uvlm import UVLM, AeroResult
+
+__all__ = [
+    "UVLM",
+    "AeroForces",
+    "AeroResult",
+    "AeroSolverError",
+    "Surface",
+    "chordwise_fractions",
+    "induced_velocity",
+    "normalwash_matrix",
+    "section_offsets",
+    "straight_stations",
+    "vertex_grid",
+]

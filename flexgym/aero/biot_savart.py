@@ -1,0 +1,171 @@
+"""Biot-Savart kernels for straight vortex segments (Katz & Plotkin 2001, eq. 10.115).
+
+Velocity induced at a point P by a straight segment A -> B of circulation Gamma::
+
+    q = Gamma / (4 pi) * (r1 x r2) / |r1 x r2|^2 * r0 . (r1/|r1| - r2/|r2|)
+
+with r0 = B - A, r1 = P - A, r2 = P - B.  We use r1 x r2 = r0 x r1 (fewer round-off
+losses for long wake segments) and regularize *branch-free*:
+
+    |r1 x r2|^2  ->  |r1 x r2|^2 + r_c^2 |r0|^2   (= |r0|^2 (d^2 + r_c^2), d = distance to line)
+    |r|          ->  sqrt(|r|^2 + tiny)
+
+so the core radius r_c is an absolute length, a point on the segment's line (in particular
+a node shared by two surfaces, or a coincident segment of another surface) sees exactly
+zero velocity, and zero-length segments (degenerate tip panels) contribute zero.
+
+Layout: structure of arrays. Targets and segment end points are (3, n) C-contiguous
+arrays, so each coordinate row is contiguous and the inner loop over segments is a plain
+SIMD-friendly stream without branches. The outer loop over targets runs in parallel.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = ["induced_velocity", "normalwash_matrix", "velocity_soa", "normalwash_soa"]
+
+_INV_4PI = 1.0 / (4.0 * np.pi)
+_TINY = 1e-30  # keeps 0/0 -> 0 for zero-length segments and targets on end points
+
+
+@njit(cache=True, fastmath=True, parallel=True)
+def _velocity_kernel(t, a, b, gam, rc2, out):  # pragma: no cover - compiled
+    nt = t.shape[1]
+    ns = a.shape[1]
+    ax = a[0]
+    ay = a[1]
+    az = a[2]
+    bx = b[0]
+    by = b[1]
+    bz = b[2]
+    for i in prange(nt):
+        px = t[0, i]
+        py = t[1, i]
+        pz = t[2, i]
+        su = 0.0
+        sv = 0.0
+        sw = 0.0
+        for s in range(ns):
+            r0x = bx[s] - ax[s]
+            r0y = by[s] - ay[s]
+            r0z = bz[s] - az[s]
+            r1x = px - ax[s]
+            r1y = py - ay[s]
+            r1z = pz - az[s]
+            r2x = px - bx[s]
+            r2y = py - by[s]
+            r2z = pz - bz[s]
+            cx = r0y * r1z - r0z * r1y
+            cy = r0z * r1x - r0x * r1z
+            cz = r0x * r1y - r0y * r1x
+            c2 = cx * cx + cy * cy + cz * cz
+            r02 = r0x * r0x + r0y * r0y + r0z * r0z
+            n1 = np.sqrt(r1x * r1x + r1y * r1y + r1z * r1z + _TINY)
+            n2 = np.sqrt(r2x * r2x + r2y * r2y + r2z * r2z + _TINY)
+            d1 = r0x * r1x + r0y * r1y + r0z * r1z
+            d2 = r0x * r2x + r0y * r2y + r0z * r2z
+            # one division per segment: (d1/n1 - d2/n2) / den
+            f = gam[s] * (d1 * n2 - d2 * n1) / (n1 * n2 * (c2 + rc2 * r02) + _TINY)
+            su += f * cx
+            sv += f * cy
+            sw += f * cz
+        out[0, i] = su * _INV_4PI
+        out[1, i] = sv * _INV_4PI
+        out[2, i] = sw * _INV_4PI
+
+
+@njit(cache=True, fastmath=True, parallel=True)
+def _normalwash_kernel(t, nrm, a, b, rc2, out):  # pragma: no cover - compiled
+    nt = t.shape[1]
+    ns = a.shape[1]
+    ax = a[0]
+    ay = a[1]
+    az = a[2]
+    bx = b[0]
+    by = b[1]
+    bz = b[2]
+    for i in prange(nt):
+        px = t[0, i]
+        py = t[1, i]
+        pz = t[2, i]
+        nx = nrm[0, i] * _INV_4PI
+        ny = nrm[1, i] * _INV_4PI
+        nz = nrm[2, i] * _INV_4PI
+        row = out[i]
+        for s in range(ns):
+            r0x = bx[s] - ax[s]
+            r0y = by[s] - ay[s]
+            r0z = bz[s] - az[s]
+            r1x = px - ax[s]
+            r1y = py - ay[s]
+            r1z = pz - az[s]
+            r2x = px - bx[s]
+            r2y = py - by[s]
+            r2z = pz - bz[s]
+            cx = r0y * r1z - r0z * r1y
+            cy = r0z * r1x - r0x * r1z
+            cz = r0x * r1y - r0y * r1x
+            c2 = cx * cx + cy * cy + cz * cz
+            r02 = r0x * r0x + r0y * r0y + r0z * r0z
+            n1 = np.sqrt(r1x * r1x + r1y * r1y + r1z * r1z + _TINY)
+            n2 = np.sqrt(r2x * r2x + r2y * r2y + r2z * r2z + _TINY)
+            d1 = r0x * r1x + r0y * r1y + r0z * r1z
+            d2 = r0x * r2x + r0y * r2y + r0z * r2z
+            f = (d1 * n2 - d2 * n1) / (n1 * n2 * (c2 + rc2 * r02) + _TINY)
+            row[s] = f * (cx * nx + cy * ny + cz * nz)
+
+
+def velocity_soa(
+    targets: np.ndarray, a: np.ndarray, b: np.ndarray, gamma: np.ndarray, core_radius: float
+) -> np.ndarray:
+    """Induced velocity, SoA form: targets (3, n), a/b (3, m) C-contiguous; returns (3, n)."""
+    out = np.empty((3, targets.shape[1]))
+    if a.shape[1] == 0:
+        out[:] = 0.0
+        return out
+    _velocity_kernel(targets, a, b, gamma, float(core_radius) ** 2, out)
+    return out
+
+
+def normalwash_soa(
+    targets: np.ndarray, normals: np.ndarray, a: np.ndarray, b: np.ndarray, core_radius: float
+) -> np.ndarray:
+    """Normal-wash influence of unit-circulation segments, SoA form; returns (n, m)."""
+    out = np.empty((targets.shape[1], a.shape[1]))
+    if a.shape[1] == 0 or targets.shape[1] == 0:
+        return out
+    _normalwash_kernel(targets, normals, a, b, float(core_radius) ** 2, out)
+    return out
+
+
+def _soa(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise ValueError(f"points must have shape (n, 3), got {x.shape}")
+    return np.ascontiguousarray(x.T)
+
+
+def induced_velocity(
+    points: np.ndarray,
+    seg_a: np.ndarray,
+    seg_b: np.ndarray,
+    gamma: np.ndarray,
+    core_radius: float = 1e-4,
+) -> np.ndarray:
+    """Velocity (n, 3) induced at ``points`` (n, 3) by segments ``seg_a -> seg_b`` (m, 3)
+    carrying circulations ``gamma`` (m,) (right-hand rule about A -> B)."""
+    g = np.ascontiguousarray(gamma, dtype=np.float64)
+    return velocity_soa(_soa(points), _soa(seg_a), _soa(seg_b), g, core_radius).T.copy()
+
+
+def normalwash_matrix(
+    points: np.ndarray,
+    normals: np.ndarray,
+    seg_a: np.ndarray,
+    seg_b: np.ndarray,
+    core_radius: float = 1e-4,
+) -> np.ndarray:
+    """Matrix K (n, m): K[i, s] = q_s(P_i) . n_i for unit circulation on segment s."""
+    return normalwash_soa(_soa(points), _soa(normals), _soa(seg_a), _soa(seg_b), core_radius)
