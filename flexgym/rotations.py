@@ -24,6 +24,8 @@ from math import factorial
 import numpy as np
 from numba import njit
 
+from flexgym.smallmat import mm
+
 # Series threshold on φ²: below it the power series (12 terms) is exact to round-off; above it the
 # closed forms have lost at most ~1e-13 relative to cancellation.
 _SERIES_PHI2 = 1.0
@@ -108,7 +110,7 @@ def rotation_matrix(psi):
     """R(Ψ) = exp(Ψ̃): rotation tensor of the CRV Ψ (maps rotated-frame components to base frame)."""
     sinc, cosc, _, _, _ = rotation_coefficients(_dot3(psi, psi))
     p = skew(psi)
-    return np.eye(3, dtype=psi.dtype) + sinc * p + cosc * (p @ p)
+    return np.eye(3, dtype=psi.dtype) + sinc * p + cosc * mm(p, p)
 
 
 @njit(cache=True)
@@ -116,7 +118,7 @@ def tangent_operator(psi):
     """T(Ψ) = I − ((1 − cos φ)/φ²) Ψ̃ + ((φ − sin φ)/φ³) Ψ̃Ψ̃ (material: Rᵀ Ṙ = (T Ψ̇)~)."""
     _, cosc, b, _, _ = rotation_coefficients(_dot3(psi, psi))
     p = skew(psi)
-    return np.eye(3, dtype=psi.dtype) - cosc * p + b * (p @ p)
+    return np.eye(3, dtype=psi.dtype) - cosc * p + b * mm(p, p)
 
 
 @njit(cache=True)

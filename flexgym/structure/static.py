@@ -1,0 +1,127 @@
+"""Nonlinear static equilibrium Q_stif(η) = Q_ext(η) by Newton with adaptive load stepping."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from flexgym.rotations import crv_rescale
+from flexgym.structure.assembly import Assembler, scatter
+from flexgym.structure.errors import ConvergenceError
+from flexgym.structure.loads import NodalLoads
+from flexgym.structure.model import BeamModel
+from flexgym.structure.state import BeamState
+
+
+@dataclass
+class StaticReport:
+    """Convergence report: per converged load step, (load factor, iterations, final residual)."""
+
+    steps: list[tuple[float, int, float]] = field(default_factory=list)
+    cutbacks: int = 0
+
+    @property
+    def total_iterations(self) -> int:
+        return sum(s[1] for s in self.steps)
+
+    def table(self) -> str:
+        rows = [f"{'load factor':>12} {'iters':>6} {'|r|_inf':>11}"]
+        rows += [f"{lf:12.4f} {it:6d} {res:11.3e}" for lf, it, res in self.steps]
+        return "\n".join(rows)
+
+
+@dataclass
+class StaticResult:
+    state: BeamState
+    report: StaticReport
+    reaction: np.ndarray  # force and moment on the structure from frame A (about A's origin, in A)
+
+
+def rescale_rotations(state: BeamState) -> None:
+    """Move nodal CRVs beyond π to their equivalent |Ψ| <= π (static analyses only)."""
+    norms = np.linalg.norm(state.rot, axis=1)
+    for n in np.flatnonzero(norms > np.pi):
+        state.rot[n] = crv_rescale(state.rot[n])
+
+
+def solve_static(
+    model: BeamModel,
+    loads: NodalLoads | None = None,
+    gravity: np.ndarray | None = None,
+    n_load_steps: int = 1,
+    initial: BeamState | None = None,
+    tol: float = 1e-10,
+    max_iterations: int = 30,
+    max_cutbacks: int = 8,
+) -> StaticResult:
+    """Static equilibrium under ``loads`` and ``gravity`` (acceleration vector in A, m/s²).
+
+    Loads and gravity are ramped linearly over ``n_load_steps``; a step whose Newton iteration fails
+    is halved (up to ``max_cutbacks`` times). Convergence: |r|∞ <= tol · max(|Q_ext|∞, 1e-12 ...)
+    measured against the generalized applied forces of the full load, and |Δq|∞ <= tol·(1+|q|∞)·1e2.
+    Raises :class:`ConvergenceError` with the last state and residual if no equilibrium is found.
+    """
+    loads = loads if loads is not None else NodalLoads(model.n_nodes)
+    loads.check_finite()
+    g = np.zeros(3) if gravity is None else np.asarray(gravity, dtype=float)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise ValueError(f"gravity must be a finite 3-vector, got {gravity!r}")
+    state = initial.copy() if initial is not None else BeamState.undeformed(model.nodes0)
+    asm = Assembler(model)
+    with_inertia = bool(np.any(g != 0.0))
+    ns = model.n_struct
+    # scale of the applied generalized forces: residual of the undeformed state under full load
+    # minus that without load
+    ref0 = BeamState.undeformed(model.nodes0)
+    r_full = asm.evaluate(ref0, loads, g, with_inertia=with_inertia, jacobian=False)[:ns].copy()
+    r_none = asm.evaluate(ref0, NodalLoads(model.n_nodes), 0 * g, with_inertia=False, jacobian=False)[:ns]
+    f_ref = max(np.abs(r_full - r_none).max(), 1e-12)
+
+    report = StaticReport()
+    lam, dlam = 0.0, 1.0 / n_load_steps
+    while lam < 1.0 - 1e-14:
+        target = min(1.0, lam + dlam)
+        trial = state.copy()
+        ok, iters, history = _newton(asm, trial, loads.scaled(target), target * g, with_inertia,
+                                     f_ref, tol, max_iterations)  # fmt: skip
+        if ok:
+            state, lam = trial, target
+            report.steps.append((target, iters, history[-1]))
+            continue
+        report.cutbacks += 1
+        dlam *= 0.5
+        if report.cutbacks > max_cutbacks:
+            raise ConvergenceError(
+                f"static Newton failed at load factor {target:.4g} after {max_cutbacks} cutbacks",
+                state=trial,
+                residual=asm.residual.copy(),
+                history=history,
+                info={"load_factor": lam, "report": report},
+            )
+    r = asm.evaluate(state, loads, g, with_inertia=with_inertia, jacobian=False)
+    return StaticResult(state, report, -r[ns:].copy())
+
+
+def _newton(asm, state, loads, g, with_inertia, f_ref, tol, max_iterations):
+    ns = asm.model.n_struct
+    history: list[float] = []
+    for it in range(1, max_iterations + 1):
+        r = asm.evaluate(state, loads, g, with_inertia=with_inertia, jacobian=True)[:ns]
+        res = float(np.abs(r).max())
+        history.append(res / f_ref)
+        if not np.isfinite(res):
+            return False, it, history
+        try:
+            dq = spla.splu(asm.matrix(with_rigid=False)).solve(-r)
+        except RuntimeError:  # singular tangent
+            return False, it, history
+        scatter(asm.model, state, dq, ("pos", "rot"))
+        rescale_rotations(state)
+        qscale = 1.0 + np.abs(state.pos).max()
+        if res <= tol * f_ref and np.abs(dq).max() <= 1e2 * tol * qscale:
+            return True, it, history
+        if it > 3 and history[-1] > 1e3 * history[0]:
+            return False, it, history
+    return False, max_iterations, history
