@@ -3,7 +3,14 @@
 from .biot_savart import induced_velocity, normalwash_matrix
 from .errors import AeroSolverError
 from .forces import AeroForces
-from .lattice import Surface, chordwise_fractions, section_offsets, straight_stations, vertex_grid
+from .lattice import (
+    Surface,
+    chordwise_fractions,
+    flat_wing,
+    section_offsets,
+    straight_stations,
+    vertex_grid,
+)
 from .uvlm import UVLM, AeroResult
 
 __all__ = [
@@ -13,6 +20,7 @@ __all__ = [
     "AeroSolverError",
     "Surface",
     "chordwise_fractions",
+    "flat_wing",
     "induced_velocity",
     "normalwash_matrix",
     "section_offsets",

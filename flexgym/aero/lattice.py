@@ -30,6 +30,7 @@ import numpy as np
 __all__ = [
     "Surface",
     "chordwise_fractions",
+    "flat_wing",
     "section_offsets",
     "straight_stations",
     "vertex_grid",
@@ -236,3 +237,31 @@ class Surface:
             raise ValueError(f"spanwise panel count N must be >= 1, got {N}")
         f, hr = chordwise_fractions(M, spacing, hinge)
         return cls(name, section_offsets(chord, elastic_axis, f, twist, n_stations=N + 1), hr)
+
+
+def flat_wing(
+    name: str,
+    span: float,
+    chord: float | np.ndarray,
+    M: int,
+    N: int,
+    span_spacing: str = "cosine",
+    chord_spacing: str = "uniform",
+    elastic_axis: float = 0.25,
+    hinge: float | None = None,
+    origin: np.ndarray | None = None,
+    chord_fn=None,
+) -> tuple[Surface, np.ndarray, np.ndarray]:
+    """A flat symmetric wing in the x-y plane: c1 = +x (aft), c2 = +y, c3 = +z (up).
+
+    The reference line (at ``elastic_axis`` x/c) runs from y = -span/2 to +span/2 through
+    ``origin``.  ``chord_fn(y)`` (optional) gives the chord per station (e.g. elliptic).
+    Returns (surface, R, C); ``surface.vertices(R, C)`` gives the vertex grid.
+    """
+    o = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
+    R, C = straight_stations(
+        o - [0.0, span / 2, 0.0], o + [0.0, span / 2, 0.0], [1.0, 0.0, 0.0], N, span_spacing
+    )
+    c = chord if chord_fn is None else chord_fn(R[:, 1] - o[1])
+    surf = Surface.rectangular(name, c, M, N, elastic_axis, chord_spacing, hinge)
+    return surf, R, C
