@@ -1,4 +1,4 @@
-"""Finite rotations: Cartesian rotation vector (CRV), tangential operator, quaternions, Euler angles.
+"""Finite rotations: rotation vector (CRV), tangential operator, quaternions, Euler angles.
 
 Conventions (see DESIGN.md section 4 and FORMULATION.md section 1.2):
 

@@ -1,7 +1,8 @@
 """Property tests of the finite-rotation kernels (flexgym.rotations).
 
 References: the closed-form identities of finite rotations (Géradin & Cardona 2001, ch. 4):
-R(Ψ) orthogonal with det 1, R(Ψ)Ψ = Ψ, Rᵀ dR/dt = (T Ψ̇)~, R T = Tᵀ, quaternion/CRV/Euler round trips.
+R(Ψ) orthogonal with det 1, R(Ψ)Ψ = Ψ, Rᵀ dR = (T dΨ)~, R T = Tᵀ, quaternion/CRV/Euler
+round trips.
 Tolerances are round-off level (1e-12 or tighter relative), or finite-difference truncation where
 a finite difference is the reference.
 """
@@ -14,9 +15,7 @@ from flexgym import rotations as rot
 
 vec = st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3).map(np.array)
 small_vec = st.lists(st.floats(-1e-6, 1e-6), min_size=3, max_size=3).map(np.array)
-euler = st.tuples(
-    st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1)
-).map(np.array)
+euler = st.tuples(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1)).map(np.array)
 
 
 @given(vec)

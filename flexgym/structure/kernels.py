@@ -24,13 +24,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from flexgym.smallmat import mm, mtm, mtv, mv
 from flexgym.rotations import (
     cross,
     rotation_matrix,
     tangent_operator,
     tangent_operator_derivative,
 )
+from flexgym.smallmat import mm, mtm, mtv, mv
 
 _H = 1e-30  # complex-step size: no subtractive cancellation, so any tiny h is exact
 
@@ -120,7 +120,9 @@ def branch_shift(psi, ref):
     phi = np.sqrt(psi[0] ** 2 + psi[1] ** 2 + psi[2] ** 2)
     if phi < 1e-8:
         return 0
-    k = np.round(((psi[0] * ref[0] + psi[1] * ref[1] + psi[2] * ref[2]) / phi - phi) / (2.0 * np.pi))
+    k = np.round(
+        ((psi[0] * ref[0] + psi[1] * ref[1] + psi[2] * ref[2]) / phi - phi) / (2.0 * np.pi)
+    )
     return int(k)
 
 

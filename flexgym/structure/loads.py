@@ -15,8 +15,8 @@ from flexgym.structure.errors import BeamInputError
 class NodalLoads:
     """Point loads at nodes, each (n_nodes, 3).
 
-    * ``follower_force``/``follower_moment``: in the node's rotating frame (undeformed A-aligned axes
-      rotated by R(Ψ)), so they turn with the structure;
+    * ``follower_force``/``follower_moment``: in the node's rotating frame (undeformed
+      A-aligned axes rotated by R(Ψ)), so they turn with the structure;
     * ``body_force``/``body_moment``: fixed in frame A;
     * ``dead_force``/``dead_moment``: fixed in the inertial frame G (rotated into A with C^{AG});
     * ``offset``: point of application relative to the node, in the node frame (a rigid link).
@@ -79,7 +79,7 @@ _FIELDS = (
 )
 
 #: loads may be constant or a callable of (time, state) evaluated at every Newton iterate
-LoadSpec = Union[NodalLoads, Callable[..., NodalLoads], None]
+LoadSpec = Union[NodalLoads, Callable[..., NodalLoads], None]  # noqa: UP007
 
 
 def evaluate_loads(spec: LoadSpec, n_nodes: int, t: float, state) -> NodalLoads:

@@ -40,7 +40,7 @@ def shape_functions(order: int, xi: float) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class LumpedMass:
-    """Rigid mass attached to a node: mass, inertia about its CG and CG offset (undeformed A axes)."""
+    """Rigid mass on a node: mass, inertia about its CG, CG offset (undeformed A axes)."""
 
     node: int
     mass: float
@@ -149,9 +149,7 @@ class StructureBuilder:
                 ids.append(end_node)
             else:
                 ids.append(self.add_node(curve(u)))
-        sections = (
-            [section] * n_elements if isinstance(section, Section) else list(section)
-        )
+        sections = [section] * n_elements if isinstance(section, Section) else list(section)
         if len(sections) != n_elements:
             raise BeamInputError("need one section per element")
         beam = self._n_beams
@@ -421,7 +419,7 @@ class BeamModel:
         return nb.astype(np.int64), rb.astype(np.int64)
 
     def sparse_matrix(self, blocks: np.ndarray, with_rigid: bool) -> sp.csc_matrix:
-        """Global matrix from the 6x6 blocks; without the rigid row/column if ``with_rigid`` is off."""
+        """Global matrix from the 6x6 blocks (rigid row/column only if ``with_rigid``)."""
         if with_rigid:
             n = self.n_dof
             mat = sp.bsr_matrix(
@@ -437,6 +435,12 @@ class BeamModel:
         return mat.tocsc()
 
     # ---- convenience -------------------------------------------------------------------------
+    @property
+    def stiffness_scale(self) -> float:
+        """Order of the largest tangent-stiffness entry, max |𝕊| |dN/ds|² w J."""
+        s = np.abs(self.sp_s).max(axis=(1, 2))
+        return float(np.max(s * np.abs(self.sp_dn).max(axis=1) ** 2 * self.sp_wj))
+
     @property
     def reference_node(self) -> int:
         return self.clamped[0]

@@ -49,5 +49,14 @@ class BeamState:
 
 
 _ARRAY_FIELDS = (
-    "pos", "rot", "vel", "rotvel", "acc", "rotacc", "beta", "beta_dot", "quat", "position_g"
+    "pos",
+    "rot",
+    "vel",
+    "rotvel",
+    "acc",
+    "rotacc",
+    "beta",
+    "beta_dot",
+    "quat",
+    "position_g",
 )

@@ -36,7 +36,9 @@ class StaticReport:
 class StaticResult:
     state: BeamState
     report: StaticReport
-    reaction: np.ndarray  # force and moment on the structure from frame A (about A's origin, in A)
+    reaction: (
+        np.ndarray
+    )  # force and moment exerted by the clamp on the structure (about A origin, in A)
 
 
 def rescale_rotations(state: BeamState) -> None:
@@ -59,8 +61,9 @@ def solve_static(
     """Static equilibrium under ``loads`` and ``gravity`` (acceleration vector in A, m/s²).
 
     Loads and gravity are ramped linearly over ``n_load_steps``; a step whose Newton iteration fails
-    is halved (up to ``max_cutbacks`` times). Convergence: |r|∞ <= tol · max(|Q_ext|∞, 1e-12 ...)
-    measured against the generalized applied forces of the full load, and |Δq|∞ <= tol·(1+|q|∞)·1e2.
+    is halved (up to ``max_cutbacks`` times). Convergence: |Δq|∞ <= 1e2·tol·(1+|q|∞) together with
+    |r|∞ <= max(1e-6·|Q_ext|∞, round-off floor ~ 64 ε |K| |q|), with |Q_ext|∞ the generalized
+    applied forces of the full load.
     Raises :class:`ConvergenceError` with the last state and residual if no equilibrium is found.
     """
     loads = loads if loads is not None else NodalLoads(model.n_nodes)
@@ -76,7 +79,9 @@ def solve_static(
     # minus that without load
     ref0 = BeamState.undeformed(model.nodes0)
     r_full = asm.evaluate(ref0, loads, g, with_inertia=with_inertia, jacobian=False)[:ns].copy()
-    r_none = asm.evaluate(ref0, NodalLoads(model.n_nodes), 0 * g, with_inertia=False, jacobian=False)[:ns]
+    r_none = asm.evaluate(
+        ref0, NodalLoads(model.n_nodes), 0 * g, with_inertia=False, jacobian=False
+    )[:ns]
     f_ref = max(np.abs(r_full - r_none).max(), 1e-12)
 
     report = StaticReport()
@@ -101,7 +106,8 @@ def solve_static(
                 info={"load_factor": lam, "report": report},
             )
     r = asm.evaluate(state, loads, g, with_inertia=with_inertia, jacobian=False)
-    return StaticResult(state, report, -r[ns:].copy())
+    # rigid rows = Σ inertial (incl. −m g) − applied = the load the clamp must exert
+    return StaticResult(state, report, r[ns:].copy())
 
 
 def _newton(asm, state, loads, g, with_inertia, f_ref, tol, max_iterations):
@@ -120,8 +126,12 @@ def _newton(asm, state, loads, g, with_inertia, f_ref, tol, max_iterations):
         scatter(asm.model, state, dq, ("pos", "rot"))
         rescale_rotations(state)
         qscale = 1.0 + np.abs(state.pos).max()
-        if res <= tol * f_ref and np.abs(dq).max() <= 1e2 * tol * qscale:
+        # Accuracy comes from the increment test (Newton converges quadratically); the residual
+        # test only guards against false convergence, because very stiff members (EA ~ 1e10) put
+        # the residual's round-off floor far above tol·f_ref.
+        floor = 64.0 * np.finfo(float).eps * asm.model.stiffness_scale * qscale
+        if res <= max(1e-6 * f_ref, floor) and np.abs(dq).max() <= 1e2 * tol * qscale:
             return True, it, history
-        if it > 3 and history[-1] > 1e3 * history[0]:
-            return False, it, history
+        # (no early divergence test: with stiff axial members the residual legitimately jumps by
+        # orders of magnitude in the first iterations before Newton's quadratic phase)
     return False, max_iterations, history
