@@ -221,12 +221,15 @@ class BoundLattice:
         c = X[q]  # (n_r, 4, 3) corners in polygon order 00 -> 10 -> 11 -> 01
         edges = np.roll(c, -1, axis=1) - c
         scale = np.max(np.sum(edges**2, axis=2), axis=1)  # squared longest edge
-        bad_zero = area <= 1e-10 * scale
-        nrm = cr / np.maximum(np.linalg.norm(cr, axis=1), 1e-300)[:, None]
         corner = np.cross(edges, -np.roll(edges, 1, axis=1))  # (next - cur) x (prev - cur)
-        sgn = np.einsum("rkc,rc->rk", corner, nrm)
-        bad_cross = np.any(sgn < -1e-9 * scale[:, None], axis=1) & ~bad_zero
-        for bad, what in ((bad_zero, "zero-area"), (bad_cross, "crossed (self-intersecting)")):
+        # crossed (bow-tie): two corners turn in opposite senses (checked against the
+        # largest corner so degenerate triangle corners, cross = 0, are accepted)
+        kmax = np.argmax(np.einsum("rkc,rkc->rk", corner, corner), axis=1)
+        ref = corner[np.arange(len(q)), kmax]
+        sgn = np.einsum("rkc,rc->rk", corner, ref)
+        bad_cross = np.any(sgn < -1e-9 * scale[:, None] ** 2, axis=1)
+        bad_zero = (area <= 1e-10 * scale) & ~bad_cross
+        for bad, what in ((bad_cross, "crossed (self-intersecting)"), (bad_zero, "zero-area")):
             if np.any(bad):
                 r = int(np.flatnonzero(bad)[0])
                 k = int(np.searchsorted(self.r_off, r, side="right") - 1)
