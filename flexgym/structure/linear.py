@@ -63,8 +63,13 @@ def clamped_modes(
 ) -> Modes:
     """Natural modes of the structure clamped at its clamped nodes, linearized about ``state``.
 
-    Solves K φ = ω² M φ (dense, symmetric part of K; the tangent at a loaded state is symmetric only
-    for conservative loads). Frequencies in rad/s, ascending.
+    Solves K φ = ω² M φ on the symmetric parts (the tangent at a loaded state is symmetric only
+    for conservative loads). Frequencies in rad/s, ascending; shapes mass-normalized.
+
+    The problem is posed inverted, M φ = (1/ω²) K φ: stiff axial/shear terms and tiny rotary
+    inertias spread ω² over ~17 decades, and a direct solve loses the low modes to round-off of
+    the highest one (error ~ ε ω²_max); inverted, the error is ~ ε/ω²_min, relative to the modes
+    that matter.
     """
     t = tangent_matrices(model, state, loads, gravity_a, with_rigid=False)
     k = t.stiffness.toarray()
@@ -72,5 +77,9 @@ def clamped_modes(
     k = 0.5 * (k + k.T)
     mm = 0.5 * (mm + mm.T)
     n = min(n_modes, k.shape[0])
-    w2, v = sla.eigh(k, mm, subset_by_index=[0, n - 1])
-    return Modes(np.sqrt(np.maximum(w2, 0.0)), v)
+    size = k.shape[0]
+    inv_w2, v = sla.eigh(mm, k, subset_by_index=[size - n, size - 1])
+    order = np.argsort(-inv_w2)
+    inv_w2, v = inv_w2[order], v[:, order]
+    v = v / np.sqrt(np.einsum("ij,ij->j", v, mm @ v))
+    return Modes(1.0 / np.sqrt(np.maximum(inv_w2, 1e-300)), v)

@@ -1,0 +1,258 @@
+"""Beam tangents, modes and time marching against exact and published references.
+
+References:
+* consistent tangents: central finite differences of the residual (truncation ~1e-10 relative);
+* A3 (BENCHMARKS.md): clamped-free Euler-Bernoulli ω_n = (β_n L)² √(EI/m L⁴), β_n L = 1.87510407,
+  4.69409113, 7.85475744;
+* A4: Patil wing 2.2428, 14.0555, 31.0456 (torsion), 31.7183 (edge), 39.3559 rad/s. These are
+  Euler-Bernoulli / St Venant values: the sections below carry the torsional inertia only (no
+  rotary inertia of bending), as those theories assume;
+* free vibration period of the nonlinear integrator at small amplitude = 2π/ω_1 of the modes;
+* rigid-body dynamics of the same inertia (Euler's equations integrated by scipy's RK45);
+* free flight: exact conservation of linear/angular momentum and energy in continuous time;
+  Newmark conserves them to O(Δt²), which the tests check as a convergence order.
+"""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from flexgym.structure import (
+    BeamState,
+    NewmarkIntegrator,
+    NodalLoads,
+    Section,
+    StructureBuilder,
+    clamped_modes,
+    solve_static,
+)
+from flexgym.structure.assembly import Assembler, scatter
+from flexgym.structure.outputs import momenta, strain_energy
+
+
+def random_structure(seed=0):
+    rng = np.random.default_rng(seed)
+    s = rng.normal(size=(6, 6))
+    mm = rng.normal(size=(6, 6))
+    sec = Section(s @ s.T + 6 * np.eye(6), mm @ mm.T + np.eye(6))
+    b = StructureBuilder()
+    n0 = b.add_node([0, 0, 0])
+    i1 = b.add_straight_beam(n0, [2, 0.3, 0], 2, sec, [0, 1, 0])
+    i2 = b.add_straight_beam(i1[-1], [2.5, 1.5, 0.4], 2, sec, [0, 0, 1], order=2)
+    b.add_lumped_mass(i2[-1], 2.0, [0.1, 0.2, 0.3], [0.1, 0.2, -0.1])
+    b.clamp(n0)
+    return b.build(), i1, i2, rng
+
+
+def test_tangents_match_finite_differences():
+    model, i1, i2, rng = random_structure()
+    st = BeamState.undeformed(model.nodes0)
+    fn = model.free_nodes
+    for f in ("pos", "rot", "vel", "rotvel", "acc", "rotacc"):
+        getattr(st, f)[fn] += 0.3 * rng.normal(size=(len(fn), 3))
+    st.beta = rng.normal(size=6)
+    st.beta_dot = rng.normal(size=6)
+    ld = NodalLoads(model.n_nodes)
+    ld.follower_force[i2[-1]] = [1, 2, 3]
+    ld.follower_moment[i1[2]] = [0.5, -1, 2]
+    ld.dead_force[i1[-1]] = [3, 1, -1]
+    ld.offset[i2[-1]] = [0.2, 0.1, 0.3]
+    ld.body_moment[i2[1]] = [1, 1, 1]
+    g = np.array([0.3, -0.2, 9.8])
+    asm = Assembler(model)
+    c = (0.7, 1.3, 2.1)  # arbitrary Newmark-like weights of (q, q̇, q̈)
+    asm.evaluate(st, ld, g, factors=c)
+    jac = asm.matrix(True).toarray()
+    n, ns, h = model.n_dof, model.n_struct, 1e-6
+    fd = np.zeros((n, n))
+    for j in range(n):
+        cols = []
+        for sgn in (1, -1):
+            s2 = st.copy()
+            e = np.zeros(n)
+            e[j] = sgn * h
+            if j < ns:
+                scatter(model, s2, c[0] * e[:ns], ("pos", "rot"))
+                scatter(model, s2, c[1] * e[:ns], ("vel", "rotvel"))
+                scatter(model, s2, c[2] * e[:ns], ("acc", "rotacc"))
+            else:
+                s2.beta = s2.beta + c[1] * e[ns:]
+                s2.beta_dot = s2.beta_dot + c[2] * e[ns:]
+            cols.append(asm.evaluate(s2, ld, g, factors=c, jacobian=False).copy())
+        fd[:, j] = (cols[0] - cols[1]) / (2 * h)
+    assert np.abs(jac - fd).max() < 1e-8 * np.abs(fd).max()
+
+
+def wing(n_elements, sigma=1.0, rotary=1e-6, order=3):
+    sec = Section.from_properties(
+        1e9, 1e9, 1e9, 1e4 * sigma, 2e4 * sigma, 4e6 * sigma, 0.75, [0.1, rotary, rotary]
+    )
+    b = StructureBuilder()
+    root = b.add_node([0.0, 0.0, 0.0])
+    ids = b.add_straight_beam(root, [0, 16, 0], n_elements, sec, [1, 0, 0], order=order)
+    b.clamp(root)
+    return b.build(), ids
+
+
+def test_cantilever_euler_bernoulli_frequencies():
+    # A3 with EI = m = L = 1: tolerances 0.1% (1st), 0.5% (2nd, 3rd), 8 quadratic elements
+    sec = Section.from_properties(1e7, 1e7, 1e7, 1.0, 1.0, 1.0, 1.0, [1e-8, 1e-8, 1e-8])
+    b = StructureBuilder()
+    root = b.add_node([0, 0, 0])
+    b.add_straight_beam(root, [1, 0, 0], 8, sec, [0, 1, 0])
+    b.clamp(root)
+    w = clamped_modes(b.build(), 6).frequencies
+    flap = w[::2][:3]  # y and z bending coincide (EI_y = EI_z): take one of each pair
+    exact = np.array([1.87510407, 4.69409113, 7.85475744]) ** 2
+    assert abs(flap[0] / exact[0] - 1) < 1e-3
+    assert np.all(np.abs(flap[1:] / exact[1:] - 1) < 5e-3)
+
+
+def test_patil_wing_frequencies():
+    # A4: 16 three-noded elements; tolerances 0.2%, 0.5%, 0.5%, 0.5%, 1% (BENCHMARKS.md A4)
+    model, _ = wing(16)
+    w = clamped_modes(model, 5).frequencies
+    exact = np.array([2.2428, 14.0555, 31.0456, 31.7183, 39.3559])
+    tol = np.array([2e-3, 5e-3, 5e-3, 5e-3, 1e-2])
+    assert np.all(np.abs(w / exact - 1) < tol), w
+
+
+def test_free_vibration_period_matches_first_mode():
+    # small tip-load release of the Patil wing; period from zero crossings vs 2π/ω1 (0.5%),
+    # with α = 0 (no numerical damping) and Δt = T/100 (Newmark period error ~ (ωΔt)²/12 = 3e-4)
+    model, ids = wing(8)
+    w1 = clamped_modes(model, 1).frequencies[0]
+    loads = NodalLoads(model.n_nodes)
+    loads.dead_force[ids[-1]] = [0, 0, 0.01]
+    st0 = solve_static(model, loads).state
+    period = 2 * np.pi / w1
+    integ = NewmarkIntegrator(model, period / 100, alpha=0.0)
+    integ.initialize(st0)
+    z = [st0.pos[ids[-1], 2]]
+    integ.run(250, callback=lambda s: z.append(s.pos[ids[-1], 2]))
+    z = np.array(z[1:])
+    t = integ.dt * np.arange(1, len(z) + 1)
+    up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
+    tc = t[up] - z[up] * integ.dt / (z[up + 1] - z[up])
+    measured = np.diff(tc).mean()
+    assert abs(measured / period - 1) < 5e-3
+
+
+def test_numerical_damping_decays_free_vibration():
+    # α > 0 must dissipate (Géradin & Rixen): the amplitude after 3 periods is smaller with α = 0.05
+    model, ids = wing(4)
+    loads = NodalLoads(model.n_nodes)
+    loads.dead_force[ids[-1]] = [0, 0, 0.01]
+    st0 = solve_static(model, loads).state
+    amp = {}
+    for alpha in (0.0, 0.05):
+        integ = NewmarkIntegrator(model, 0.1, alpha=alpha)
+        integ.initialize(st0)
+        integ.run(int(3 * 2.8 / 0.1))
+        zs = []
+        integ.run(30, callback=lambda s, zs=zs: zs.append(abs(s.pos[ids[-1], 2])))
+        amp[alpha] = max(zs)
+    assert amp[0.05] < 0.9 * amp[0.0]
+
+
+def flying_frame(stiffness=1.0):
+    # Simo & Vu-Quoc-type free beam: two members at a right angle (6 and 8 long)
+    sec = Section.from_properties(
+        1e4 * stiffness,
+        1e4 * stiffness,
+        1e4 * stiffness,
+        5e2 * stiffness,
+        5e2 * stiffness,
+        5e2 * stiffness,
+        1.0,
+        [20, 10, 10],
+    )
+    b = StructureBuilder()
+    n0 = b.add_node([0, 0, 0])
+    ids1 = b.add_straight_beam(n0, [6, 0, 0], 3, sec, [0, 1, 0])
+    ids2 = b.add_straight_beam(ids1[-1], [6, 8, 0], 4, sec, [0, 0, 1])
+    b.clamp(n0)
+    return b.build(), ids2[-1]
+
+
+def test_free_flight_conservation_converges_second_order():
+    # after a hat-shaped load pulse (t <= 5, as Simo & Vu-Quoc's flying beam), momentum and energy
+    # are constants of motion; Newmark (α = 0) preserves them to O(Δt²): halving Δt must cut the
+    # drift over 5 s by at least 3x (order >= 1.6), and the drift at Δt = 0.05 stays below 0.3%
+    model, tip = flying_frame()
+
+    def loads(t, st):
+        ld = NodalLoads(model.n_nodes)
+        f = 80 * t / 2.5 if t <= 2.5 else (80 * (5 - t) / 2.5 if t <= 5 else 0.0)
+        ld.dead_force[tip] = [0, 0, f / 10]
+        ld.dead_moment[tip] = [0, f, f / 2]
+        return ld
+
+    drifts = []
+    for dt in (0.1, 0.05):
+        integ = NewmarkIntegrator(model, dt, loads=loads, free_flying=True, alpha=0.0)
+        integ.initialize(BeamState.undeformed(model.nodes0))
+        integ.run(int(round(5 / dt)))
+        m0 = momenta(model, integ.state)
+        e0 = m0.kinetic_energy + strain_energy(model, integ.state)
+        integ.run(int(round(5 / dt)))
+        m1 = momenta(model, integ.state)
+        e1 = m1.kinetic_energy + strain_energy(model, integ.state)
+        drifts.append(
+            [
+                np.linalg.norm(m1.linear_g - m0.linear_g) / np.linalg.norm(m0.linear_g),
+                np.linalg.norm(m1.angular_g - m0.angular_g) / np.linalg.norm(m0.angular_g),
+                abs(e1 - e0) / e0,
+            ]
+        )
+        # the impulse of the pulse: ∫F_z dt = 8 · 5 / 2 = 20 (exact for the piecewise-linear load)
+        assert abs(m0.linear_g[2] - 20.0) < 0.02 * 20.0
+    drifts = np.array(drifts)
+    assert np.all(drifts[0] / drifts[1] > 3.0), drifts
+    assert np.all(drifts[1] < 3e-3), drifts
+
+
+def test_stiff_free_beam_follows_rigid_body_euler_equations():
+    # rigid limit: a very stiff L-frame spinning about a non-principal axis, no loads, CG at rest;
+    # ω_A(t) vs Euler's equations J ω̇ + ω × J ω = 0 with J the frame's inertia about its CG
+    # (computed from the same model's mass matrix); tolerance 1% of |ω| over 4 s with Δt = 0.01
+    model, _ = flying_frame(stiffness=1e4)
+    from flexgym.structure.linear import tangent_matrices
+
+    mrr = tangent_matrices(model, with_rigid=True).mass.toarray()[-6:, -6:]
+    mass = mrr[0, 0]
+    blk = mrr[:3, 3:]  # = −m r̃_cg (M_RR = [[m I, −m r̃], [m r̃, J_A]])
+    r_cg = np.array([blk[1, 2], blk[2, 0], blk[0, 1]]) / mass
+    rc = np.array([[0, -r_cg[2], r_cg[1]], [r_cg[2], 0, -r_cg[0]], [-r_cg[1], r_cg[0], 0]])
+    j_cg = mrr[3:, 3:] + mass * rc @ rc
+    w0 = np.array([0.3, -0.2, 0.5])
+    st = BeamState.undeformed(model.nodes0)
+    st.beta[3:] = w0
+    st.beta[:3] = -np.cross(w0, r_cg)  # v_A = v_cg + ω × (r_A − r_cg) with v_cg = 0
+    integ = NewmarkIntegrator(model, 0.01, free_flying=True, alpha=0.0)
+    integ.initialize(st)
+    ws = []
+    integ.run(400, callback=lambda s: ws.append(s.beta[3:].copy()))
+    jinv = np.linalg.inv(j_cg)
+    sol = solve_ivp(
+        lambda t, w: -jinv @ np.cross(w, j_cg @ w), (0, 4), w0, rtol=1e-10, atol=1e-12,
+        t_eval=0.01 * np.arange(401),
+    )  # fmt: skip
+    err = np.abs(np.array(ws) - sol.y.T).max()
+    assert err < 1e-2 * np.linalg.norm(w0), err
+
+
+@pytest.mark.parametrize("bad", ["nan_load", "dt"])
+def test_bad_dynamic_input(bad):
+    model, tip = flying_frame()
+    from flexgym.structure import BeamInputError
+
+    if bad == "dt":
+        with pytest.raises(BeamInputError, match="time step"):
+            NewmarkIntegrator(model, 0.0)
+    else:
+        ld = NodalLoads(model.n_nodes)
+        ld.dead_force[tip] = [np.nan, 0, 0]
+        integ = NewmarkIntegrator(model, 0.1, loads=ld, free_flying=True)
+        with pytest.raises(BeamInputError, match="not finite"):
+            integ.initialize(BeamState.undeformed(model.nodes0))
