@@ -122,6 +122,7 @@ def main() -> None:
             "platform": platform.platform(),
             "processor": platform.processor(),
             "cpu_count": os.cpu_count(),
+            "load_average_1_5_15min": list(os.getloadavg()),  # > cpu_count: timings contended
             "numba_threads": numba.get_num_threads(),
             "python": platform.python_version(),
             "numpy": np.__version__,

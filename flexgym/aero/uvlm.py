@@ -183,7 +183,8 @@ class UVLM:
     def _factor(self, A: np.ndarray) -> tuple:
         if not np.all(np.isfinite(A)):
             raise AeroSolverError("influence matrix contains NaN/inf")
-        lu, piv, info = lapack.dgetrf(A)
+        # Fortran order: a C-ordered array makes f2py take a ~100x slower path here
+        lu, piv, info = lapack.dgetrf(np.asfortranarray(A))
         if info != 0:
             raise AeroSolverError(f"influence matrix is singular (dgetrf info={info})")
         rcond, _ = lapack.dgecon(lu, np.abs(A).sum(axis=0).max(), norm="1")
