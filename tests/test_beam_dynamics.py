@@ -94,7 +94,7 @@ def wing(n_elements, sigma=1.0, rotary=1e-6, order=3):
     return b.build(), ids
 
 
-def test_cantilever_euler_bernoulli_frequencies():
+def test_cantilever_euler_bernoulli_frequencies(record):
     # A3 with EI = m = L = 1: tolerances 0.1% (1st), 0.5% (2nd, 3rd), 8 quadratic elements
     sec = Section.from_properties(1e7, 1e7, 1e7, 1.0, 1.0, 1.0, 1.0, [1e-8, 1e-8, 1e-8])
     b = StructureBuilder()
@@ -104,20 +104,27 @@ def test_cantilever_euler_bernoulli_frequencies():
     w = clamped_modes(b.build(), 6).frequencies
     flap = w[::2][:3]  # y and z bending coincide (EI_y = EI_z): take one of each pair
     exact = np.array([1.87510407, 4.69409113, 7.85475744]) ** 2
+    for i, tol in enumerate((1e-3, 5e-3, 5e-3)):
+        record(f"A3 cantilever bending mode {i + 1}", flap[i], exact[i], tol,
+               "Euler-Bernoulli (beta_n L)^2", unit="rad/s")  # fmt: skip
     assert abs(flap[0] / exact[0] - 1) < 1e-3
     assert np.all(np.abs(flap[1:] / exact[1:] - 1) < 5e-3)
 
 
-def test_patil_wing_frequencies():
+def test_patil_wing_frequencies(record):
     # A4: 16 three-noded elements; tolerances 0.2%, 0.5%, 0.5%, 0.5%, 1% (BENCHMARKS.md A4)
     model, _ = wing(16)
     w = clamped_modes(model, 5).frequencies
     exact = np.array([2.2428, 14.0555, 31.0456, 31.7183, 39.3559])
     tol = np.array([2e-3, 5e-3, 5e-3, 5e-3, 1e-2])
+    names = ["1st flap", "2nd flap", "1st torsion", "1st edge", "3rd flap"]
+    for i, name in enumerate(names):
+        record(f"A4 Patil wing {name}", w[i], exact[i], tol[i], "EB / St Venant (BENCHMARKS A4)",
+               unit="rad/s")  # fmt: skip
     assert np.all(np.abs(w / exact - 1) < tol), w
 
 
-def test_free_vibration_period_matches_first_mode():
+def test_free_vibration_period_matches_first_mode(record):
     # small tip-load release of the Patil wing; period from zero crossings vs 2π/ω1 (0.5%),
     # with α = 0 (no numerical damping) and Δt = T/100 (Newmark period error ~ (ωΔt)²/12 = 3e-4)
     model, ids = wing(8)
@@ -135,6 +142,8 @@ def test_free_vibration_period_matches_first_mode():
     up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
     tc = t[up] - z[up] * integ.dt / (z[up + 1] - z[up])
     measured = np.diff(tc).mean()
+    record("Newmark free-vibration period (Patil wing)", measured, period, 5e-3,
+           "2 pi / omega_1 of the linearized modes", unit="s")  # fmt: skip
     assert abs(measured / period - 1) < 5e-3
 
 

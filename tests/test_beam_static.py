@@ -24,7 +24,7 @@ def cantilever(n_elements, ei=1.0, length=1.0, stiff=1e4, order=3):
 
 
 @pytest.mark.parametrize("k, tol", [(0.25, 1e-3), (0.5, 1e-3), (0.75, 2e-3)])
-def test_tip_moment_circle_arcs(k, tol):
+def test_tip_moment_circle_arcs(k, tol, record):
     # A1: tip at (sin κL/κ, 0, (1 − cos κL)/κ), κ = 2πk/L; tolerance relative to L per the table
     model, ids = cantilever(10)
     loads = NodalLoads(model.n_nodes)
@@ -33,6 +33,10 @@ def test_tip_moment_circle_arcs(k, tol):
     kap = 2 * np.pi * k
     exact = np.array([np.sin(kap) / kap, 0.0, (1 - np.cos(kap)) / kap])
     err = np.abs(res.state.pos[ids[-1]] - exact) / np.maximum(np.abs(exact), 1e-300)
+    for i, ax in ((0, "x"), (2, "z")):
+        if abs(exact[i]) > 1e-6:
+            record(f"A1 tip moment k={k}: tip {ax}/L", res.state.pos[ids[-1], i], exact[i], tol,
+                   "closed-form circle arc")  # fmt: skip
     assert err[[0, 2]][np.abs(exact[[0, 2]]) > 1e-6].max() < tol
     # the internal moment is uniform and equal to the applied one
     from flexgym.structure.outputs import internal_loads
@@ -41,14 +45,17 @@ def test_tip_moment_circle_arcs(k, tol):
     assert np.allclose(m[:, 1], -2 * np.pi * k, rtol=1e-8)
 
 
-def test_tip_moment_full_circle():
+def test_tip_moment_full_circle(record):
     # A1, k = 1: the beam closes into a full circle; the tip CRV reaches 2π where T(Ψ) is singular,
     # so the solver must rescale CRVs (tolerance 1e-3 L on the tip position, BENCHMARKS A1)
     model, ids = cantilever(10)
     loads = NodalLoads(model.n_nodes)
     loads.follower_moment[ids[-1]] = [0.0, -2 * np.pi, 0.0]
     res = solve_static(model, loads, n_load_steps=8)
-    assert np.linalg.norm(res.state.pos[ids[-1]]) < 1e-3
+    gap = np.linalg.norm(res.state.pos[ids[-1]])
+    record("A1 tip moment k=1: |tip|/L (full circle)", gap, 0.0, "1e-3 L abs", "closed form",
+           passed=gap < 1e-3)  # fmt: skip
+    assert gap < 1e-3
     # every node on the circle of radius 1/(2π) centred at (0, 0, 1/(2π))
     rad = np.linalg.norm(res.state.pos - [0, 0, 1 / (2 * np.pi)], axis=1)
     assert np.allclose(rad, 1 / (2 * np.pi), rtol=1e-3)
@@ -74,13 +81,18 @@ def test_dead_moment_matches_follower_moment():
         (10.0, 0.55500, 0.81061, 1.43029, 5e-3),
     ],
 )
-def test_elastica_dead_tip_force(lam, u, w, theta, tol):
+def test_elastica_dead_tip_force(lam, u, w, theta, tol, record):
     # A1b: EA, GA = 1e6 EI/L² (>= 1e4 as the table asks) approximate the inextensible elastica
     model, ids = cantilever(16, stiff=1e6)
     loads = NodalLoads(model.n_nodes)
     loads.dead_force[ids[-1]] = [0.0, 0.0, lam]
     res = solve_static(model, loads, n_load_steps=int(2 + lam))
     tip = res.state.pos[ids[-1]]
+    src = "elastica shooting solution (BENCHMARKS A1b)"
+    record(f"A1b elastica lambda={lam:g}: u/L", 1.0 - tip[0], u, tol, src)
+    record(f"A1b elastica lambda={lam:g}: w/L", tip[2], w, tol, src)
+    record(f"A1b elastica lambda={lam:g}: tip rotation", np.linalg.norm(res.state.rot[ids[-1]]),
+           theta, tol, src, unit="rad")  # fmt: skip
     assert abs((1.0 - tip[0]) - u) / u < tol
     assert abs(tip[2] - w) / w < tol
     assert abs(np.linalg.norm(res.state.rot[ids[-1]]) - theta) / theta < tol
@@ -103,18 +115,21 @@ def bathe_bolourchi(n_elements=8):
     return b.build(), ids
 
 
-def test_bathe_bolourchi_45_degree_bend():
+def test_bathe_bolourchi_45_degree_bend(record):
     # A2: tolerance ±0.3 in on each component (BENCHMARKS A2)
     model, ids = bathe_bolourchi()
     loads = NodalLoads(model.n_nodes)
     loads.dead_force[ids[-1]] = [0.0, 0.0, 600.0]
     res = solve_static(model, loads, n_load_steps=6)
     disp = res.state.pos[ids[-1]] - model.nodes0[ids[-1]]
+    for i, ref in enumerate([-23.5, -13.4, 53.4]):
+        record(f"A2 Bathe-Bolourchi 45 deg bend: tip u{i + 1}", disp[i], ref, "±0.3 in abs",
+               "Bathe & Bolourchi 1979", passed=abs(disp[i] - ref) <= 0.3, unit="in")  # fmt: skip
     assert np.allclose(disp, [-23.5, -13.4, 53.4], atol=0.3), disp
     assert res.report.total_iterations < 60
 
 
-def test_gravity_sag_of_patil_wing():
+def test_gravity_sag_of_patil_wing(record):
     # A4: nonlinear sag under self-weight (g = 9.80665, inextensible): tip 2.931 m (0.5%)
     sec = Section.from_properties(1e10, 1e10, 1e10, 1e4, 2e4, 4e6, 0.75, [0.1, 1e-6, 1e-6])
     b = StructureBuilder()
@@ -123,6 +138,8 @@ def test_gravity_sag_of_patil_wing():
     b.clamp(root)
     model = b.build()
     res = solve_static(model, gravity=np.array([0, 0, -9.80665]), n_load_steps=2)
+    record("A4 Patil wing sag under self-weight", -res.state.pos[ids[-1], 2], 2.931, 5e-3,
+           "nonlinear inextensible solution (BENCHMARKS A4)", unit="m")  # fmt: skip
     assert abs(-res.state.pos[ids[-1], 2] - 2.931) / 2.931 < 5e-3
     # reaction on the clamp balances the weight exactly (0.75 kg/m · 16 m · g)
     assert np.isclose(res.reaction[2], 0.75 * 16 * 9.80665, rtol=1e-9)

@@ -1,0 +1,152 @@
+"""The paper's HALE aircraft (Hesse, Murua & Palacios, Section IV.B, Table 2; DESIGN.md section 5).
+
+Structure only for now (the lifting surfaces join with the aeroelastic coupling). Frame A is the
+flight-mechanics body frame: origin at the wing root on the elastic axis, x forward, y right wing,
+z down. The wing is a flexible beam (two semi-spans, each kinked upward by the dihedral member);
+the fuselage, tail plane, fin and payload are rigid bodies lumped at the root, the reference node
+to which A is attached.
+
+Every number the paper leaves open is set here once, with where it comes from:
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexgym.structure import BeamModel, Section, StructureBuilder
+
+# ---- Table 2 of the paper (Section IV.B) -------------------------------------------------------
+SEMI_SPAN = 16.0  # B, m, measured along the (kinked) beam
+CHORD = 1.0  # m; elastic axis and CG at 50 % chord
+WING_MASS = 0.75  # kg/m
+WING_TORSIONAL_INERTIA = 0.1  # kg m
+GJ, EI_FLAP, EI_CHORD = 1e4, 2e4, 4e6  # N m², each × σ
+DIHEDRAL = np.deg2rad(20.0)  # of the outer pdih·B member
+TAIL_SEMI_SPAN, TAIL_CHORD, TAIL_MASS = 2.5, 0.5, 0.08  # m, m, kg/m
+TAIL_TORSIONAL_INERTIA = 0.01  # kg m (FORMULATION.md 4.1)
+PAYLOAD = 50.0  # kg, at the front of the fuselage = the wing root (paper: moved forward for
+# static pitch stability)
+FLIGHT_SPEED = 30.0  # m/s
+AIR_DENSITY = 0.0899  # kg/m³ at 20 km as the paper states (ISA gives 0.0889)
+GRAVITY = 9.81  # m/s²
+
+# ---- left open by the paper: our choices (DESIGN.md section 5, FORMULATION.md 4.2) -------------
+# axial and shear stiffness "large": 1e9 N, scaled by σ with the rest of 𝕊 (σ scales the whole
+# section stiffness, as for the FMB, FORMULATION.md 3.3)
+EA = GA = 1e9
+# the 0.1 kg m is the polar (torsional) inertia; a thin chordwise lamina has it about the normal
+# axis too (J_zz = J_xx); the inertia about the chord is ~0, kept at 1e-4 kg m so that the
+# rotational mass blocks stay invertible
+WING_INERTIA_B = (WING_TORSIONAL_INERTIA, 1e-4, WING_TORSIONAL_INERTIA)
+FUSELAGE_LENGTH, FUSELAGE_MASS = 10.0, 0.08  # m, kg/m (mass balance 75.4 kg, FORMULATION 4.2)
+EMPENNAGE_HEIGHT = 1.25  # m above the wing: the fuselage runs straight aft and up
+FIN_HEIGHT, FIN_CHORD, FIN_MASS = 2.5, 0.5, 0.08  # m, m, kg/m; on top of the tail plane
+PROPELLER_SPAN_FRACTION = 0.25  # propellers (massless) at y = ±B/4 on the wing elastic axis
+
+
+@dataclass
+class HaleStructure:
+    """The structural model and the geometry the aerodynamics will need."""
+
+    model: BeamModel
+    sigma: float
+    pdih: float
+    root: int
+    right_wing: list[int]  # node ids root -> tip
+    left_wing: list[int]
+    propellers: tuple[int, int]  # right, left
+    fuselage_end: np.ndarray  # tail-plane root (quarter of its chord at its elastic axis), in A
+    fin_tip: np.ndarray
+    info: dict = field(default_factory=dict)
+
+
+def wing_section(sigma: float) -> Section:
+    """Main-wing section in B (x_B spanwise, y_B along the chord, z_B normal)."""
+    return Section.from_properties(
+        EA * sigma,
+        GA * sigma,
+        GA * sigma,
+        GJ * sigma,
+        EI_FLAP * sigma,
+        EI_CHORD * sigma,
+        WING_MASS,
+        WING_INERTIA_B,
+    )
+
+
+def _rod_inertia(mass: float, a: np.ndarray, b: np.ndarray, polar: float = 0.0) -> np.ndarray:
+    """Inertia about the CG of a slender uniform rod from a to b (m L²/12 across, polar along)."""
+    d = b - a
+    length = np.linalg.norm(d)
+    e = d / length
+    return mass * length**2 / 12.0 * (np.eye(3) - np.outer(e, e)) + polar * np.outer(e, e)
+
+
+def _split(n_total: int, lengths: list[float]) -> list[int]:
+    # elements per segment in proportion to length, at least one each
+    raw = np.array(lengths) / sum(lengths) * n_total
+    out = np.maximum(1, np.round(raw)).astype(int)
+    return out.tolist()
+
+
+def build_hale_structure(
+    sigma: float = 1.5,
+    pdih: float = 0.25,
+    n_elements_semispan: int = 16,
+) -> HaleStructure:
+    """Build the HALE structure for stiffness factor σ and dihedral fraction pdih in [0, 1/2]."""
+    if not 0.0 <= pdih <= 0.5:
+        raise ValueError(f"pdih must lie in [0, 1/2], got {pdih}")
+    if sigma <= 0.0:
+        raise ValueError(f"sigma must be positive, got {sigma}")
+    sec = wing_section(sigma)
+    b = StructureBuilder()
+    root = b.add_node([0.0, 0.0, 0.0])
+    inner = (1.0 - pdih) * SEMI_SPAN
+    y_prop = PROPELLER_SPAN_FRACTION * SEMI_SPAN
+    seg_lengths = [y_prop, inner - y_prop] + ([pdih * SEMI_SPAN] if pdih > 0 else [])
+    n_seg = _split(n_elements_semispan, seg_lengths)
+    wings, props = [], []
+    for side in (1.0, -1.0):
+        chord_dir = [1.0, 0.0, 0.0]  # y_B along the chord (x_A, forward)
+        ids = b.add_straight_beam(root, [0, side * y_prop, 0], n_seg[0], sec, chord_dir)
+        props.append(ids[-1])
+        ids += b.add_straight_beam(ids[-1], [0, side * inner, 0], n_seg[1], sec, chord_dir)[1:]
+        if pdih > 0:
+            kink = b.node_position(ids[-1])
+            tip = kink + pdih * SEMI_SPAN * np.array(
+                [0.0, side * np.cos(DIHEDRAL), -np.sin(DIHEDRAL)]  # z down: dihedral is −z
+            )
+            ids += b.add_straight_beam(ids[-1], tip, n_seg[2], sec, chord_dir)[1:]
+        wings.append(ids)
+    # rigid bodies lumped at the root
+    b.add_lumped_mass(root, PAYLOAD)
+    horiz = np.sqrt(FUSELAGE_LENGTH**2 - EMPENNAGE_HEIGHT**2)
+    fus_end = np.array([-horiz, 0.0, -EMPENNAGE_HEIGHT])
+    zero = np.zeros(3)
+    m_fus = FUSELAGE_MASS * FUSELAGE_LENGTH
+    b.add_lumped_mass(root, m_fus, _rod_inertia(m_fus, zero, fus_end), 0.5 * fus_end)
+    m_tail = TAIL_MASS * 2 * TAIL_SEMI_SPAN
+    tail_a = fus_end + [0.0, -TAIL_SEMI_SPAN, 0.0]
+    tail_b = fus_end + [0.0, TAIL_SEMI_SPAN, 0.0]
+    j_tail = _rod_inertia(m_tail, tail_a, tail_b, TAIL_TORSIONAL_INERTIA * 2 * TAIL_SEMI_SPAN)
+    b.add_lumped_mass(root, m_tail, j_tail, fus_end)
+    fin_tip = fus_end + [0.0, 0.0, -FIN_HEIGHT]
+    m_fin = FIN_MASS * FIN_HEIGHT
+    b.add_lumped_mass(root, m_fin, _rod_inertia(m_fin, fus_end, fin_tip), 0.5 * (fus_end + fin_tip))
+    b.clamp(root)
+    model = b.build()
+    return HaleStructure(
+        model=model,
+        sigma=sigma,
+        pdih=pdih,
+        root=root,
+        right_wing=wings[0],
+        left_wing=wings[1],
+        propellers=(props[0], props[1]),
+        fuselage_end=fus_end,
+        fin_tip=fin_tip,
+        info={"elements_per_segment": n_seg, "total_mass": model.total_mass()},
+    )

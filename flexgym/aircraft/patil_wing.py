@@ -1,0 +1,29 @@
+"""The Patil, Hodges & Cesnik (2001) 16-m wing: the HALE main wing alone, straight, clamped.
+
+Frame A: x forward (chord), y along the span, z down; root at the origin on the elastic axis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from flexgym.aircraft.hale import SEMI_SPAN, wing_section
+from flexgym.structure import BeamModel, StructureBuilder
+
+
+@dataclass
+class PatilWing:
+    model: BeamModel
+    nodes: list[int]  # root -> tip
+    sigma: float
+
+
+def build_patil_wing(
+    sigma: float = 1.0, n_elements: int = 16, span: float = SEMI_SPAN
+) -> PatilWing:
+    """Cantilever wing of the HALE's section (σ = 1: the classic Patil wing), 3-noded elements."""
+    b = StructureBuilder()
+    root = b.add_node([0.0, 0.0, 0.0])
+    ids = b.add_straight_beam(root, [0.0, span, 0.0], n_elements, wing_section(sigma), [1, 0, 0])
+    b.clamp(root)
+    return PatilWing(b.build(), ids, sigma)
