@@ -39,6 +39,31 @@ class StepReport:
     increment: float
 
 
+def advance_frame(old: BeamState, st: BeamState, dt: float) -> None:
+    """Quaternion and inertial position of A at t + Δt from the midpoint rates (in place on st)."""
+    w_mid = 0.5 * (old.beta[3:] + st.beta[3:])
+    v_mid = 0.5 * (old.beta[:3] + st.beta[:3])
+    st.quat = quaternion_step(old.quat, w_mid, dt)
+    q_half = quaternion_step(old.quat, w_mid, 0.5 * dt)
+    st.position_g = old.position_g + dt * quaternion_to_rotation(q_half) @ v_mid
+
+
+def run_steps(integrator, n_steps: int, callback=None, progress: bool = False):
+    """Shared driver: ``n_steps`` calls of ``integrator.step()`` with an optional progress bar."""
+    if callback is not None:
+        callback(integrator.state)
+    it = range(n_steps)
+    if progress:
+        from tqdm.auto import tqdm
+
+        it = tqdm(it, desc=type(integrator).__name__, unit="step")
+    for _ in it:
+        integrator.step()
+        if callback is not None:
+            callback(integrator.state)
+    return integrator.state
+
+
 class NewmarkIntegrator:
     """Time marching of the beam in a moving frame.
 
@@ -169,7 +194,10 @@ class NewmarkIntegrator:
                 st.beta_dot = st.beta_dot + c2 * dnu
             inc = float(np.abs(dx).max())
             scale = 1.0 + float(np.abs(q).max())
-            if inc <= self.tol * scale and (res <= 1e3 * self.tol * ref or res < 1e-12):
+            # as in statics: the increment test gives the accuracy; the residual test guards
+            # against false convergence, above the round-off floor of stiff members
+            floor = 64.0 * np.finfo(float).eps * m.stiffness_scale * scale
+            if inc <= self.tol * scale and res <= max(1e-6 * ref, floor, 1e-12):
                 self._advance_frame(old, st)
                 self.state = st
                 self.last_report = StepReport(it, res, inc)
@@ -183,13 +211,7 @@ class NewmarkIntegrator:
         )
 
     def _advance_frame(self, old: BeamState, st: BeamState) -> None:
-        """Quaternion and inertial position of A from the midpoint rates."""
-        h = self.dt
-        w_mid = 0.5 * (old.beta[3:] + st.beta[3:])
-        v_mid = 0.5 * (old.beta[:3] + st.beta[:3])
-        st.quat = quaternion_step(old.quat, w_mid, h)
-        q_half = quaternion_step(old.quat, w_mid, 0.5 * h)
-        st.position_g = old.position_g + h * quaternion_to_rotation(q_half) @ v_mid
+        advance_frame(old, st, self.dt)
 
     def run(
         self,
@@ -197,16 +219,5 @@ class NewmarkIntegrator:
         callback: Callable[[BeamState], None] | None = None,
         progress: bool = False,
     ) -> BeamState:
-        """Take ``n_steps`` steps; ``callback(state)`` runs once at the start and after each step."""
-        if callback is not None:
-            callback(self.state)
-        it = range(n_steps)
-        if progress:
-            from tqdm.auto import tqdm
-
-            it = tqdm(it, desc="Newmark", unit="step")
-        for _ in it:
-            self.step()
-            if callback is not None:
-                callback(self.state)
-        return self.state
+        """Take ``n_steps`` steps; ``callback(state)`` runs once at the start and after each."""
+        return run_steps(self, n_steps, callback, progress)

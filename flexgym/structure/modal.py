@@ -1,0 +1,290 @@
+"""Modal structure fidelities: linear-flexible/nonlinear-rigid (Eq. 8-9) and mean axes (Eq. 15-16).
+
+Coordinates y = [p; ν*] on the modes Φ of Eq. (5) (elastic first, then the six rigid modes
+[0; e_r]); velocities u = [ṗ; β*]. The modal equations are
+
+  Φᵀ M Φ ü + c_ilr β_r u + (k^stif + k^gyr_rs β_r β_s) y + Φᵀ[Q_stif(η̄); 0] = Φᵀ Q_ext(η̄ + Φ_S y),
+
+with the physical frame velocity β = Φ_R u (the rigid rows of Φ: elastic modes move the frame).
+They are quadratic in u and cubic in (β, y): the rigid body stays fully nonlinear while the elastic
+DoF are linear about η̄. The mean-axes model (Sec. IV) keeps only the rigid-rigid gyroscopic block
+(Eq. 16, with β = β*) and decouples the elastic modes, p̈ + ω² p = Φᵀ Q_ext (Eq. 15).
+
+Both march with the same Newmark-β as the nonlinear beam and expose the same interface
+(``initialize(state)``, ``step()``, ``run()``, ``state``), so a load history or an aeroelastic
+coupling runs on any fidelity. The tensors are computed once (:meth:`ModalModel.build`), and saved
+and reloaded (:meth:`save`, :meth:`load`) so that a reset does not recompute them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from flexgym.structure.assembly import Assembler
+from flexgym.structure.dynamic import advance_frame, run_steps
+from flexgym.structure.errors import BeamInputError, ConvergenceError
+from flexgym.structure.free_modes import free_free_modes
+from flexgym.structure.loads import LoadSpec, NodalLoads, evaluate_loads
+from flexgym.structure.model import BeamModel
+from flexgym.structure.perturbation import ModalTensors, PerturbedMatrices, modal_tensors
+from flexgym.structure.state import BeamState
+
+FIDELITIES = ("modal", "mean-axes")
+
+
+@dataclass
+class ModalModel:
+    """Modes, tensors and reference state of one structure about one equilibrium η̄."""
+
+    model: BeamModel
+    equilibrium: BeamState
+    phi: np.ndarray  # (n_dof, m): elastic modes, then rigid modes
+    frequencies: np.ndarray  # elastic, rad/s
+    n_elastic: int
+    tensors: ModalTensors
+
+    @classmethod
+    def build(
+        cls, model: BeamModel, n_elastic: int = 20, equilibrium: BeamState | None = None
+    ) -> ModalModel:
+        """Linearize about ``equilibrium`` (default undeformed) and project on 6 + n_elastic modes."""
+        eq = equilibrium.copy() if equilibrium is not None else BeamState.undeformed(model.nodes0)
+        pm = PerturbedMatrices(model, eq)
+        modes = free_free_modes(pm.mass, pm.stiffness0, n_elastic)
+        return cls(model, eq, modes.shapes, modes.frequencies, n_elastic,
+                   modal_tensors(pm, modes.shapes))  # fmt: skip
+
+    # ---- persistence ---------------------------------------------------------------------------
+    def save(self, path: str | Path) -> None:
+        t = self.tensors
+        np.savez_compressed(
+            path, phi=self.phi, frequencies=self.frequencies, n_elastic=self.n_elastic,
+            mass=t.mass, c=t.c, k_stif=t.k_stif, k_gyr=t.k_gyr, f0=t.f0,
+            eq_pos=self.equilibrium.pos, eq_rot=self.equilibrium.rot, nodes0=self.model.nodes0,
+        )  # fmt: skip
+
+    @classmethod
+    def load(cls, path: str | Path, model: BeamModel) -> ModalModel:
+        """Reload tensors saved for ``model`` (checked against its undeformed nodes and size)."""
+        d = np.load(path)
+        if d["nodes0"].shape != model.nodes0.shape or not np.allclose(d["nodes0"], model.nodes0):
+            raise BeamInputError(f"{path}: saved modal model belongs to a different structure")
+        if d["phi"].shape[0] != model.n_dof:
+            raise BeamInputError(f"{path}: saved modes have {d['phi'].shape[0]} DoF, model has "
+                                 f"{model.n_dof}")  # fmt: skip
+        eq = BeamState.undeformed(model.nodes0)
+        eq.pos[:], eq.rot[:] = d["eq_pos"], d["eq_rot"]
+        t = ModalTensors(d["mass"], d["c"], d["k_stif"], d["k_gyr"], d["f0"])
+        return cls(model, eq, d["phi"], d["frequencies"], int(d["n_elastic"]), t)
+
+    # ---- maps between modal and nodal coordinates ------------------------------------------------
+    @property
+    def n_modes(self) -> int:
+        return self.phi.shape[1]
+
+    def nodal_state(self, y: np.ndarray, u: np.ndarray, a: np.ndarray, st: BeamState) -> None:
+        """Fill st.pos/rot (η̄ + Φ_S y) and their rates from modal coordinates (in place)."""
+        m = self.model
+        fn = m.free_nodes
+        ns = m.n_struct
+        for vec, (f1, f2), base in (
+            (y, ("pos", "rot"), True),
+            (u, ("vel", "rotvel"), False),
+            (a, ("acc", "rotacc"), False),
+        ):
+            d = (self.phi[:ns] @ vec).reshape(-1, 6)
+            a1, a2 = getattr(st, f1), getattr(st, f2)
+            if base:
+                a1[:], a2[:] = self.equilibrium.pos, self.equilibrium.rot
+                a1[fn] += d[:, :3]
+                a2[fn] += d[:, 3:]
+            else:
+                a1[:] = 0.0
+                a2[:] = 0.0
+                a1[fn], a2[fn] = d[:, :3], d[:, 3:]
+
+    def project(self, nodal: np.ndarray) -> np.ndarray:
+        """Mass-orthogonal projection of an (n_dof,) nodal vector on the modes."""
+        m = self.tensors.mass
+        return np.linalg.solve(m, self.phi.T @ (self.model_mass() @ nodal))
+
+    def model_mass(self) -> np.ndarray:
+        if not hasattr(self, "_mass_full"):
+            self._mass_full = PerturbedMatrices(self.model, self.equilibrium).mass
+        return self._mass_full
+
+
+class ExternalForces:
+    """Generalized external forces Q_ext (n_dof) of nodal loads and gravity at a nodal state."""
+
+    def __init__(self, model: BeamModel) -> None:
+        self.model = model
+        self.asm = Assembler(model)
+        self._none = NodalLoads(model.n_nodes)
+        self._clamped = np.zeros(model.n_nodes, bool)
+        self._clamped[model.clamped] = True
+
+    def __call__(self, state: BeamState, loads: NodalLoads, gravity_a: np.ndarray) -> np.ndarray:
+        m = self.model
+        active = np.any(np.hstack([loads.follower_force, loads.follower_moment, loads.body_force,
+                                   loads.body_moment, loads.dead_force, loads.dead_moment]) != 0,
+                        axis=1)  # fmt: skip
+        if not np.any(gravity_a) and np.all(self._clamped[active]):
+            return self._clamped_loads(state, loads, active)
+        rest = state.copy()
+        for f in ("vel", "rotvel", "acc", "rotacc"):
+            getattr(rest, f)[:] = 0.0
+        rest.beta, rest.beta_dot = np.zeros(6), np.zeros(6)
+        grav = bool(np.any(gravity_a))
+        r0 = self.asm.evaluate(rest, self._none, np.zeros(3), with_inertia=False,
+                               jacobian=False).copy()  # fmt: skip
+        r1 = self.asm.evaluate(rest, loads, gravity_a, with_inertia=grav, jacobian=False)
+        return r0 - r1
+
+    def _clamped_loads(self, state: BeamState, loads: NodalLoads, active: np.ndarray):
+        # loads on clamped nodes (Ψ = 0, fixed in A) act on the rigid-body rows only
+        q = np.zeros(self.model.n_dof)
+        c_ag = state.c_ga.T
+        for n in np.flatnonzero(active):
+            d = loads.offset[n]
+            f = loads.follower_force[n] + loads.body_force[n] + c_ag @ loads.dead_force[n]
+            mom = (loads.follower_moment[n] + loads.body_moment[n] + c_ag @ loads.dead_moment[n]
+                   + np.cross(d, f))  # fmt: skip
+            q[-6:-3] += f
+            q[-3:] += np.cross(state.pos[n], f) + mom
+        return q
+
+
+class ModalIntegrator:
+    """Newmark-β time marching of the modal (``"modal"``) or mean-axes (``"mean-axes"``) model."""
+
+    def __init__(
+        self,
+        modal: ModalModel,
+        dt: float,
+        loads: LoadSpec = None,
+        gravity: np.ndarray | None = None,
+        fidelity: str = "modal",
+        alpha: float = 0.01,
+        tol: float = 1e-10,
+        max_iterations: int = 30,
+    ) -> None:
+        if fidelity not in FIDELITIES:
+            raise BeamInputError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
+        if not dt > 0.0:
+            raise BeamInputError(f"time step must be positive, got dt = {dt}")
+        self.modal = modal
+        self.dt = float(dt)
+        self.loads = loads
+        self.gravity_g = np.zeros(3) if gravity is None else np.asarray(gravity, float)
+        self.fidelity = fidelity
+        self.gamma, self.beta_n = 0.5 + alpha, 0.25 * (1.0 + alpha) ** 2
+        self.tol, self.max_iterations = tol, max_iterations
+        self.forces = ExternalForces(modal.model)
+        t = modal.tensors
+        m, ne = modal.n_modes, modal.n_elastic
+        if fidelity == "modal":
+            self.phi_r = modal.phi[-6:, :]  # β = Φ_R u
+            self.mass, self.c, self.k_stif, self.k_gyr = t.mass, t.c, t.k_stif, t.k_gyr
+        else:
+            # mean axes: the frame moves with the rigid coordinates only, elastic modes decouple
+            self.phi_r = np.zeros((6, m))
+            self.phi_r[:, ne:] = np.eye(6)
+            self.mass = np.zeros((m, m))
+            self.mass[:ne, :ne] = t.mass[:ne, :ne]
+            self.mass[ne:, ne:] = t.mass[ne:, ne:]
+            self.c = np.zeros_like(t.c)
+            self.c[ne:, ne:] = t.c[ne:, ne:]
+            self.k_stif = np.zeros_like(t.k_stif)
+            self.k_stif[:ne, :ne] = t.k_stif[:ne, :ne]
+            self.k_gyr = None
+        self.f0 = t.f0
+        self.y = np.zeros(m)
+        self.u = np.zeros(m)
+        self.a = np.zeros(m)
+        self.state = modal.equilibrium.copy()
+        self.last_iterations = 0
+
+    # ---- modal residual --------------------------------------------------------------------
+    def _residual(self, y, u, a, st):
+        beta = self.phi_r @ u
+        k = self.k_stif if self.k_gyr is None else self.k_stif + np.einsum(
+            "ilrs,r,s->il", self.k_gyr, beta, beta)  # fmt: skip
+        c = np.einsum("ilr,r->il", self.c, beta)
+        loads = evaluate_loads(self.loads, self.modal.model.n_nodes, st.time, st)
+        g_a = st.c_ga.T @ self.gravity_g
+        q = self.modal.phi.T @ self.forces(st, loads, g_a)
+        return self.mass @ a + c @ u + k @ y + self.f0 - q, beta, c, k
+
+    def _jacobian(self, y, u, beta, c, k, factors):
+        c0, c1, c2 = factors
+        du = c + np.einsum("ilr,l->ir", self.c, u) @ self.phi_r
+        if self.k_gyr is not None:
+            du += 2.0 * np.einsum("ilrs,s,l->ir", self.k_gyr, beta, y) @ self.phi_r
+        return c0 * k + c1 * du + c2 * self.mass
+
+    def _sync(self, st: BeamState) -> None:
+        self.modal.nodal_state(self.y, self.u, self.a, st)
+        st.beta = self.phi_r @ self.u
+
+    # ---- interface shared with NewmarkIntegrator -------------------------------------------
+    def initialize(self, state: BeamState) -> BeamState:
+        """Project ``state`` on the modes (mass-orthogonally) and solve for the accelerations."""
+        mm = self.modal
+        m = mm.model
+        fn = m.free_nodes
+        disp = np.zeros(m.n_dof)
+        vel = np.zeros(m.n_dof)
+        disp[: m.n_struct] = np.hstack(
+            [state.pos[fn] - mm.equilibrium.pos[fn], state.rot[fn] - mm.equilibrium.rot[fn]]
+        ).ravel()
+        vel[: m.n_struct] = np.hstack([state.vel[fn], state.rotvel[fn]]).ravel()
+        vel[m.n_struct :] = state.beta
+        self.y = mm.project(disp)
+        self.u = mm.project(vel)
+        if self.fidelity == "mean-axes":
+            self.u[mm.n_elastic :] = state.beta
+        self.a = np.zeros_like(self.y)
+        st = state.copy()
+        self._sync(st)
+        r, *_ = self._residual(self.y, self.u, self.a, st)
+        self.a = np.linalg.solve(self.mass, -r)
+        self._sync(st)
+        self.state = st
+        return st
+
+    def step(self) -> BeamState:
+        h, gam, bn = self.dt, self.gamma, self.beta_n
+        old = self.state
+        y = self.y + h * self.u + (0.5 - bn) * h * h * self.a
+        u = self.u + (1.0 - gam) * h * self.a
+        a = np.zeros_like(self.a)
+        c1, c2 = gam / (bn * h), 1.0 / (bn * h * h)
+        st = old.copy()
+        st.time = old.time + h
+        scale = 1.0 + np.abs(y).max()
+        for it in range(1, self.max_iterations + 1):
+            self.y, self.u, self.a = y, u, a
+            self._sync(st)
+            advance_frame(old, st, h)
+            r, beta, c, k = self._residual(y, u, a, st)
+            if not np.all(np.isfinite(r)):
+                raise ConvergenceError(f"non-finite modal residual at t = {st.time:.6g}", st, r)
+            dx = np.linalg.solve(self._jacobian(y, u, beta, c, k, (1.0, c1, c2)), -r)
+            y, u, a = y + dx, u + c1 * dx, a + c2 * dx
+            if np.abs(dx).max() <= self.tol * scale:
+                self.y, self.u, self.a = y, u, a
+                self._sync(st)
+                advance_frame(old, st, h)
+                self.state = st
+                self.last_iterations = it
+                return st
+        raise ConvergenceError(
+            f"modal Newmark step did not converge at t = {st.time:.6g}", st, r,
+        )  # fmt: skip
+
+    def run(self, n_steps: int, callback=None, progress: bool = False) -> BeamState:
+        return run_steps(self, n_steps, callback, progress)
