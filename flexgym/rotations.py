@@ -24,7 +24,7 @@ from math import factorial
 import numpy as np
 from numba import njit
 
-from flexgym.smallmat import mm
+from flexgym.smallmat import cross3, dot3, v3
 
 # Series threshold on φ²: below it the power series (12 terms) is exact to round-off; above it the
 # closed forms have lost at most ~1e-13 relative to cancellation.
@@ -55,6 +55,30 @@ def _dpoly(c, x):
 
 
 @njit(cache=True)
+def _d2poly(c, x):
+    # second derivative d²/dx² of sum_k c_k x^k
+    n = len(c) - 1
+    acc = n * (n - 1) * c[n] * (x * 0.0 + 1.0)
+    for k in range(n - 1, 1, -1):
+        acc = acc * x + k * (k - 1) * c[k]
+    return acc
+
+
+@njit(cache=True)
+def _closed_forms(phi2):
+    # (sinc, cosc, b, dcosc, db, cos φ) from their closed forms (used for φ² >= 1)
+    phi = np.sqrt(phi2)
+    s = np.sin(phi)
+    c = np.cos(phi)
+    sinc = s / phi
+    cosc = (1.0 - c) / phi2
+    b = (1.0 - sinc) / phi2
+    dcosc = (0.5 * sinc - cosc) / phi2
+    db = (3.0 * sinc - c - 2.0) / (2.0 * phi2 * phi2)
+    return sinc, cosc, b, dcosc, db, c
+
+
+@njit(cache=True)
 def rotation_coefficients(phi2):
     """Return (sinc, cosc, b, dcosc, db) as functions of x = φ².
 
@@ -62,21 +86,62 @@ def rotation_coefficients(phi2):
     to x = φ² (dcosc = d cosc/dx, db = d b/dx). Complex-safe.
     """
     if phi2.real < _SERIES_PHI2:
-        sinc = _poly(_SINC, phi2)
-        cosc = _poly(_COSC, phi2)
-        b = _poly(_BCOEF, phi2)
-        dcosc = _dpoly(_COSC, phi2)
-        db = _dpoly(_BCOEF, phi2)
-    else:
-        phi = np.sqrt(phi2)
-        s = np.sin(phi)
-        c = np.cos(phi)
-        sinc = s / phi
-        cosc = (1.0 - c) / phi2
-        b = (1.0 - sinc) / phi2
-        dcosc = (0.5 * sinc - cosc) / phi2
-        db = (3.0 * sinc - c - 2.0) / (2.0 * phi2 * phi2)
+        return (
+            _poly(_SINC, phi2),
+            _poly(_COSC, phi2),
+            _poly(_BCOEF, phi2),
+            _dpoly(_COSC, phi2),
+            _dpoly(_BCOEF, phi2),
+        )
+    sinc, cosc, b, dcosc, db, _ = _closed_forms(phi2)
     return sinc, cosc, b, dcosc, db
+
+
+@njit(cache=True)
+def rotation_coefficient_jet(phi2):
+    """First-order jet of the coefficients at a real x0 = φ²: an 11-tuple
+
+    (x0, sinc, cosc, b, dcosc, db, sinc', cosc', b', dcosc', db'), primes = d/dx.
+
+    A complex-step kernel evaluates the coefficients at a perturbed x = x0 + iδ as
+    f(x0) + (x − x0) f'(x0) (see :func:`coefficients_from_jet`), which is what complex arithmetic
+    gives to round-off (the O(δ²) terms vanish for δ ~ 1e-30), so the series or the sines are
+    evaluated once per point instead of once per perturbed direction.
+    """
+    if phi2 < _SERIES_PHI2:
+        return (
+            phi2,
+            _poly(_SINC, phi2),
+            _poly(_COSC, phi2),
+            _poly(_BCOEF, phi2),
+            _dpoly(_COSC, phi2),
+            _dpoly(_BCOEF, phi2),
+            _dpoly(_SINC, phi2),
+            _dpoly(_COSC, phi2),
+            _dpoly(_BCOEF, phi2),
+            _d2poly(_COSC, phi2),
+            _d2poly(_BCOEF, phi2),
+        )
+    sinc, cosc, b, dcosc, db, c = _closed_forms(phi2)
+    # d cos φ/dx = −sinc/2, hence the closed-form derivatives below
+    dsinc = (c - sinc) / (2.0 * phi2)
+    d2cosc = (0.5 * dsinc - 2.0 * dcosc) / phi2
+    d2b = (3.0 * dsinc + 0.5 * sinc) / (2.0 * phi2 * phi2) - 2.0 * db / phi2
+    return (phi2, sinc, cosc, b, dcosc, db, dsinc, dcosc, db, d2cosc, d2b)
+
+
+@njit(cache=True, inline="always")
+def coefficients_from_jet(psi, jet):
+    """(sinc, cosc, b, dcosc, db) at the tuple Ψ (real or complex-step) from the jet at its real
+    part: exact for real Ψ, exact to round-off for a complex step."""
+    d = dot3(psi, psi) - jet[0]
+    return (
+        jet[1] + d * jet[6],
+        jet[2] + d * jet[7],
+        jet[3] + d * jet[8],
+        jet[4] + d * jet[9],
+        jet[5] + d * jet[10],
+    )
 
 
 @njit(cache=True)
@@ -94,53 +159,126 @@ def skew(v):
 
 @njit(cache=True)
 def cross(a, b):
-    """a × b for 3-vectors (complex-safe, no allocation of temporaries beyond the result)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
+    """a × b for 3-vectors (complex-safe; returns an array)."""
+    c = cross3(a, b)
+    return np.array([c[0], c[1], c[2]])
 
 
 @njit(cache=True)
 def _dot3(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    return dot3(a, b)
+
+
+@njit(cache=True)
+def _to_array(m, z):
+    # 3x3 row tuple -> array of the dtype of the scalar z
+    out = np.full((3, 3), z)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = m[i][j]
+    return out
+
+
+# ---- tuple kernels (source of truth; Ψ a 3-tuple, coefficients given) ------------------------
+
+
+@njit(cache=True, inline="always")
+def id_skew_sq3(p, a, c):
+    """I + a Ψ̃ + c Ψ̃Ψ̃ as a row tuple (Ψ̃Ψ̃ = ΨΨᵀ − φ² I, diagonal written without cancellation)."""
+    p01 = c * p[0] * p[1]
+    p02 = c * p[0] * p[2]
+    p12 = c * p[1] * p[2]
+    return (
+        (1.0 - c * (p[1] * p[1] + p[2] * p[2]), p01 - a * p[2], p02 + a * p[1]),
+        (p01 + a * p[2], 1.0 - c * (p[0] * p[0] + p[2] * p[2]), p12 - a * p[0]),
+        (p02 - a * p[1], p12 + a * p[0], 1.0 - c * (p[0] * p[0] + p[1] * p[1])),
+    )
+
+
+@njit(cache=True, inline="always")
+def rotation_matrix3(p, sinc, cosc):
+    """R(Ψ) = I + sinc Ψ̃ + cosc Ψ̃Ψ̃."""
+    return id_skew_sq3(p, sinc, cosc)
+
+
+@njit(cache=True, inline="always")
+def tangent_operator3(p, cosc, b):
+    """T(Ψ) = I − cosc Ψ̃ + b Ψ̃Ψ̃."""
+    return id_skew_sq3(p, -cosc, b)
+
+
+@njit(cache=True, inline="always")
+def a1_mul3(p, v, u, cosc, b, dcosc, db):
+    """A1(Ψ, v) u = ∂(T(Ψ) v)/∂Ψ · u.
+
+    From T v = v − cosc Ψ×v + b Ψ×(Ψ×v) and d f(φ²) = 2 f'(φ²) Ψ·dΨ:
+    A1 u = cosc v×u + [2 db Ψ×(Ψ×v) − 2 dcosc Ψ×v] (Ψ·u) + b [Ψ (v·u) + u (Ψ·v) − 2 v (Ψ·u)].
+    """
+    pxv = cross3(p, v)
+    ppv = cross3(p, pxv)
+    vxu = cross3(v, u)
+    pu = dot3(p, u)
+    pv = dot3(p, v)
+    vu = dot3(v, u)
+    s1 = 2.0 * db * pu
+    s2 = -2.0 * dcosc * pu
+    return (
+        cosc * vxu[0] + s1 * ppv[0] + s2 * pxv[0] + b * (p[0] * vu + u[0] * pv - 2.0 * v[0] * pu),
+        cosc * vxu[1] + s1 * ppv[1] + s2 * pxv[1] + b * (p[1] * vu + u[1] * pv - 2.0 * v[1] * pu),
+        cosc * vxu[2] + s1 * ppv[2] + s2 * pxv[2] + b * (p[2] * vu + u[2] * pv - 2.0 * v[2] * pu),
+    )
+
+
+@njit(cache=True, inline="always")
+def a1t_mul3(p, v, w, cosc, b, dcosc, db):
+    """A1(Ψ, v)ᵀ w (the transpose of :func:`a1_mul3`, without forming the matrix)."""
+    pxv = cross3(p, v)
+    ppv = cross3(p, pxv)
+    wxv = cross3(w, v)
+    s = 2.0 * db * dot3(ppv, w) - 2.0 * dcosc * dot3(pxv, w) - 2.0 * b * dot3(v, w)
+    bpw = b * dot3(p, w)
+    bpv = b * dot3(p, v)
+    return (
+        cosc * wxv[0] + s * p[0] + bpw * v[0] + bpv * w[0],
+        cosc * wxv[1] + s * p[1] + bpw * v[1] + bpv * w[1],
+        cosc * wxv[2] + s * p[2] + bpw * v[2] + bpv * w[2],
+    )
+
+
+# ---- array API (wraps the tuple kernels) -------------------------------------------------------
 
 
 @njit(cache=True)
 def rotation_matrix(psi):
     """R(Ψ) = exp(Ψ̃): rotation tensor of the CRV Ψ (maps rotated-frame components to base frame)."""
-    sinc, cosc, _, _, _ = rotation_coefficients(_dot3(psi, psi))
-    p = skew(psi)
-    return np.eye(3, dtype=psi.dtype) + sinc * p + cosc * mm(p, p)
+    p = v3(psi)
+    sinc, cosc, _, _, _ = rotation_coefficients(dot3(p, p))
+    return _to_array(rotation_matrix3(p, sinc, cosc), psi[0] * 0.0)
 
 
 @njit(cache=True)
 def tangent_operator(psi):
     """T(Ψ) = I − ((1 − cos φ)/φ²) Ψ̃ + ((φ − sin φ)/φ³) Ψ̃Ψ̃ (material: Rᵀ Ṙ = (T Ψ̇)~)."""
-    _, cosc, b, _, _ = rotation_coefficients(_dot3(psi, psi))
-    p = skew(psi)
-    return np.eye(3, dtype=psi.dtype) - cosc * p + b * mm(p, p)
+    p = v3(psi)
+    _, cosc, b, _, _ = rotation_coefficients(dot3(p, p))
+    return _to_array(tangent_operator3(p, cosc, b), psi[0] * 0.0)
 
 
 @njit(cache=True)
 def tangent_operator_derivative(psi, v):
     """A1(Ψ, v) = ∂(T(Ψ) v)/∂Ψ, a 3x3 matrix (FORMULATION.md section 1.2).
 
-    With T v = v − cosc Ψ×v + b Ψ×(Ψ×v) and d/dΨ f(φ²) = 2 f'(φ²) Ψᵀ.
+    With T v = v − cosc Ψ×v + b Ψ×(Ψ×v) and d/dΨ f(φ²) = 2 f'(φ²) Ψᵀ; column j is A1 e_j.
     """
-    phi2 = _dot3(psi, psi)
-    _, cosc, b, dcosc, db = rotation_coefficients(phi2)
-    pxv = cross(psi, v)
-    ppv = cross(psi, pxv)
-    pv = _dot3(psi, v)
-    out = cosc * skew(v)
-    for i in range(3):
-        for j in range(3):
-            out[i, j] += (
-                -2.0 * dcosc * pxv[i] * psi[j]
-                + b * (psi[i] * v[j] - 2.0 * v[i] * psi[j])
-                + 2.0 * db * ppv[i] * psi[j]
-            )
-        out[i, i] += b * pv
+    p = v3(psi)
+    vv = v3(v)
+    _, cosc, b, dcosc, db = rotation_coefficients(dot3(p, p))
+    out = np.full((3, 3), psi[0] * v[0] * 0.0)
+    for j in range(3):
+        e = (1.0 if j == 0 else 0.0, 1.0 if j == 1 else 0.0, 1.0 if j == 2 else 0.0)
+        col = a1_mul3(p, vv, e, cosc, b, dcosc, db)
+        for i in range(3):
+            out[i, j] = col[i]
     return out
 
 

@@ -17,6 +17,12 @@ perturbs a nodal variable together with its rate and acceleration, weighted by t
 (c0, c1, c2) = (1, γ/(βΔt), 1/(βΔt²)), so one pass gives the iteration matrix K + c1 C + c2 M;
 (1, 0, 0), (0, 1, 0), (0, 0, 1) give K, C and M separately. The point Jacobians are then spread
 onto node-pair 6x6 blocks with the shape functions, so the cost does not grow with element order.
+
+Speed (docs/beam_performance.md): the point functions work on fixed-size tuples (stack values, no
+heap allocation) and are generic over real/complex, so a direction that perturbs, e.g., only R'
+runs a specialization in which the rotation operators stay real. The trigonometric coefficients
+are evaluated once per point as a first-order jet about the real Ψ (exact for complex step), and
+all work arrays are allocated once per :func:`assemble` call.
 """
 
 from __future__ import annotations
@@ -25,93 +31,100 @@ import numpy as np
 from numba import njit
 
 from flexgym.rotations import (
-    cross,
-    rotation_matrix,
-    tangent_operator,
-    tangent_operator_derivative,
+    a1_mul3,
+    a1t_mul3,
+    coefficients_from_jet,
+    rotation_coefficient_jet,
+    rotation_matrix3,
+    tangent_operator3,
 )
-from flexgym.smallmat import mm, mtm, mtv, mv
+from flexgym.smallmat import add3, cross3, dot3, m3, mm3, mtv3, mv3, mv6, scale3, sub3, v3
 
 _H = 1e-30  # complex-step size: no subtractive cancellation, so any tiny h is exact
 
 
-@njit(cache=True)
-def stiffness_point(psi, dpsi, dr, c0, e0, s):
-    """Generalized elastic forces at one point: (g_R', g_Ψ, g_Ψ') and the strains (γ, κ)."""
-    rm = rotation_matrix(psi)
-    t = tangent_operator(psi)
-    cab = mm(rm, c0)
-    e = mtv(cab, dr)
-    kap = mtv(c0, mv(t, dpsi))
-    eps = np.empty(6, dtype=e.dtype)
-    eps[:3] = e - e0
-    eps[3:] = kap
-    sig = mv(s, eps)
-    f = sig[:3].copy()
-    m = sig[3:].copy()
-    c0m = mv(c0, m)
-    g_rp = mv(cab, f)
-    g_psip = mtv(t, c0m)
-    g_psi = mtv(t, mv(c0, cross(f, e))) + mtv(tangent_operator_derivative(psi, dpsi), c0m)
-    return g_rp, g_psi, g_psip, eps
+# ---- point functions (tuple inputs: 3-vectors, 3x3 row tuples; 𝕊, 𝕄 as 6x6 arrays) ----------
 
 
 @njit(cache=True)
-def section_velocities(r, psi, rd, psid, v, w, c0):
-    """Sectional inertial velocities V_B, Ω_B (Eq. 2) and the frame quantities reused by callers."""
-    rm = rotation_matrix(psi)
-    t = tangent_operator(psi)
-    cab = mm(rm, c0)
-    vb = mtv(cab, rd + v + cross(w, r))
-    wrel = mtv(c0, mv(t, psid))
-    ob = wrel + mtv(cab, w)
-    return vb, ob, wrel, cab, rm, t
+def stiffness_point(psi, dpsi, dr, jet, c0, e0, s):
+    """Generalized elastic forces at one point: (g_R', g_Ψ, g_Ψ') and the strains (γ, κ).
+
+    ``jet`` = rotation_coefficient_jet(Ψ0·Ψ0) at the real part Ψ0 of Ψ.
+    """
+    sinc, cosc, b, dcosc, db = coefficients_from_jet(psi, jet)
+    t = tangent_operator3(psi, cosc, b)
+    cab = mm3(rotation_matrix3(psi, sinc, cosc), c0)
+    e = mtv3(cab, dr)
+    kap = mtv3(c0, mv3(t, dpsi))
+    gam = sub3(e, e0)
+    f, m = mv6(s, gam, kap)
+    c0m = mv3(c0, m)
+    g_rp = mv3(cab, f)
+    g_psip = mtv3(t, c0m)
+    g_psi = add3(mtv3(t, mv3(c0, cross3(f, e))), a1t_mul3(psi, dpsi, c0m, cosc, b, dcosc, db))
+    return g_rp, g_psi, g_psip, gam, kap
+
+
+@njit(cache=True, inline="always")
+def section_velocities(r, psi, rd, psid, v, w, c0, co):
+    """Sectional inertial velocities V_B, Ω_B (Eq. 2) and the frame quantities reused by callers.
+
+    ``co`` = (sinc, cosc, b, dcosc, db) at Ψ. Returns (V_B, Ω_B, Ω_rel, C^{AB}, T).
+    """
+    t = tangent_operator3(psi, co[1], co[2])
+    cab = mm3(rotation_matrix3(psi, co[0], co[1]), c0)
+    vb = mtv3(cab, add3(add3(rd, v), cross3(w, r)))
+    wrel = mtv3(c0, mv3(t, psid))
+    ob = add3(wrel, mtv3(cab, w))
+    return vb, ob, wrel, cab, t
 
 
 @njit(cache=True)
-def inertia_point(r, psi, rd, psid, rdd, psidd, v, w, vd, wd, c0, mmat):
+def inertia_point(r, psi, rd, psid, rdd, psidd, v, w, vd, wd, jet, c0, mmat):
     """d'Alembert forces of a section (per unit length) or of a lumped mass.
 
     Returns (g_R, g_Ψ, f_A, m_A): the generalized forces on δR and δΨ and the force and moment about
     the origin of A (in A) on the rigid-body virtual motion. ``vd`` is the apparent acceleration
     v̇_A − g_A, so gravity is included exactly, CG offsets and rotations of the section too.
     """
-    vb, ob, wrel, cab, rm, t = section_velocities(r, psi, rd, psid, v, w, c0)
+    co = coefficients_from_jet(psi, jet)
+    vb, ob, wrel, cab, t = section_velocities(r, psi, rd, psid, v, w, c0, co)
     # time derivatives of V_B and Ω_B (C^{BA}' = −(Ω_rel)~ C^{BA})
-    vbd = -cross(wrel, vb) + mtv(cab, rdd + vd + cross(wd, r) + cross(w, rd))
-    obd = (
-        mtv(c0, mv(tangent_operator_derivative(psi, psid), psid) + mv(t, psidd))
-        - cross(wrel, mtv(cab, w))
-        + mtv(cab, wd)
-    )
-    p = mv(mmat[:3, :3], vb) + mv(mmat[:3, 3:], ob)
-    h = mv(mmat[3:, :3], vb) + mv(mmat[3:, 3:], ob)
-    pd = mv(mmat[:3, :3], vbd) + mv(mmat[:3, 3:], obd)
-    hd = mv(mmat[3:, :3], vbd) + mv(mmat[3:, 3:], obd)
-    fb = pd + cross(ob, p)
-    mb = hd + cross(ob, h) + cross(vb, p)
-    g_r = mv(cab, fb)
-    g_psi = mtv(t, mv(c0, mb))
-    m_a = cross(r, g_r) + mv(cab, mb)
+    acc = add3(add3(add3(rdd, vd), cross3(wd, r)), cross3(w, rd))
+    vbd = sub3(mtv3(cab, acc), cross3(wrel, vb))
+    psidd_m = add3(a1_mul3(psi, psid, psid, co[1], co[2], co[3], co[4]), mv3(t, psidd))
+    obd = add3(sub3(mtv3(c0, psidd_m), cross3(wrel, mtv3(cab, w))), mtv3(cab, wd))
+    p, h = mv6(mmat, vb, ob)
+    pd, hd = mv6(mmat, vbd, obd)
+    fb = add3(pd, cross3(ob, p))
+    mb = add3(add3(hd, cross3(ob, h)), cross3(vb, p))
+    g_r = mv3(cab, fb)
+    g_psi = mtv3(t, mv3(c0, mb))
+    m_a = add3(cross3(r, g_r), mv3(cab, mb))
     return g_r, g_psi, g_r, m_a
 
 
 @njit(cache=True)
-def nodal_load_point(r, psi, f_fol, m_fol, f_body, m_body, offset):
+def nodal_load_point(r, psi, jet, f_fol, m_fol, f_body, m_body, offset):
     """Generalized forces of nodal loads (to be subtracted from the residual).
 
     Follower loads (f_fol, m_fol) are given in the node's rotating frame (rotated by R(Ψ) from the
     undeformed A-aligned axes); body loads in A. Both act at ``offset`` from the node, in the node
     frame. Virtual work: δθ_material = T δΨ, δθ_A = Tᵀ δΨ.
     """
-    rm = rotation_matrix(psi)
-    t = tangent_operator(psi)
-    m_mat = m_fol + cross(offset, f_fol)
-    m_a = m_body + cross(mv(rm, offset), f_body)
-    q_r = mv(rm, f_fol) + f_body
-    q_psi = mtv(t, m_mat) + mv(t, m_a)
-    mom = cross(r, q_r) + mv(rm, m_mat) + m_a
+    sinc, cosc, b, _, _ = coefficients_from_jet(psi, jet)
+    rm = rotation_matrix3(psi, sinc, cosc)
+    t = tangent_operator3(psi, cosc, b)
+    m_mat = add3(m_fol, cross3(offset, f_fol))
+    m_a = add3(m_body, cross3(mv3(rm, offset), f_body))
+    q_r = add3(mv3(rm, f_fol), f_body)
+    q_psi = add3(mtv3(t, m_mat), mv3(t, m_a))
+    mom = add3(add3(cross3(r, q_r), mv3(rm, m_mat)), m_a)
     return q_r, q_psi, q_r, mom
+
+
+# ---- nodal gathering ----------------------------------------------------------------------------
 
 
 @njit(cache=True)
@@ -127,53 +140,105 @@ def branch_shift(psi, ref):
 
 
 @njit(cache=True)
-def _shifted(psi, k):
-    # Ψ(1 + 2πk/φ) and its Jacobian ∂/∂Ψ (nodal values are real here)
-    if k == 0:
-        return psi.copy(), np.eye(3)
-    phi = np.sqrt(psi[0] ** 2 + psi[1] ** 2 + psi[2] ** 2)
-    jac = (1.0 + 2.0 * np.pi * k / phi) * np.eye(3) - 2.0 * np.pi * k * np.outer(psi, psi) / phi**3
-    return psi * (1.0 + 2.0 * np.pi * k / phi), jac
-
-
-@njit(cache=True)
-def _gather(nodes, nn, pos, rot, rd, psid, rdd, psidd):
-    """Nodal values of one point's nodes, the CRVs moved onto the first node's branch."""
-    lr = np.zeros((3, 3))
-    lp = np.zeros((3, 3))
-    lrd = np.zeros((3, 3))
-    lpd = np.zeros((3, 3))
-    lrdd = np.zeros((3, 3))
-    lpdd = np.zeros((3, 3))
-    jac = np.zeros((3, 3, 3))
+def _gather_rot(nodes, nn, rot, lp, jac):
+    """CRVs of one point's nodes moved onto the first node's branch, into lp[a] (and ∂/∂Ψ into
+    jac[a]). Returns whether any node was moved (then the chain rule through jac is needed)."""
+    moved = False
     for a in range(nn):
-        n = nodes[a]
-        lr[a] = pos[n]
-        k = branch_shift(rot[n], rot[nodes[0]]) if a > 0 else 0
-        lp[a], jac[a] = _shifted(rot[n], k)
-        lrd[a] = rd[n]
-        lrdd[a] = rdd[n]
-        lpd[a] = mv(jac[a], psid[n])
-        lpdd[a] = mv(jac[a], psidd[n])
-    return lr, lp, lrd, lpd, lrdd, lpdd, jac
+        psi = rot[nodes[a]]
+        k = branch_shift(psi, rot[nodes[0]]) if a > 0 else 0
+        for i in range(3):
+            for j in range(3):
+                jac[a, i, j] = 1.0 if i == j else 0.0
+        if k == 0:
+            lp[a, 0], lp[a, 1], lp[a, 2] = psi[0], psi[1], psi[2]
+            continue
+        # Ψ(1 + 2πk/φ) and its Jacobian (nodal values are real here)
+        moved = True
+        phi = np.sqrt(psi[0] ** 2 + psi[1] ** 2 + psi[2] ** 2)
+        fac = 1.0 + 2.0 * np.pi * k / phi
+        for i in range(3):
+            lp[a, i] = psi[i] * fac
+            for j in range(3):
+                jac[a, i, j] = jac[a, i, j] * fac - 2.0 * np.pi * k * psi[i] * psi[j] / phi**3
+    return moved
 
 
-@njit(cache=True)
-def _interp(vals, w, nn):
-    out = np.zeros(3, dtype=vals.dtype)
+@njit(cache=True, inline="always")
+def _interp(vals, rows, w, nn):
+    # Σ_a w_a vals[rows[a]] as a tuple
+    x0 = 0.0
+    x1 = 0.0
+    x2 = 0.0
     for a in range(nn):
-        out += w[a] * vals[a]
-    return out
+        k = rows[a]
+        x0 += w[a] * vals[k, 0]
+        x1 += w[a] * vals[k, 1]
+        x2 += w[a] * vals[k, 2]
+    return (x0, x1, x2)
+
+
+@njit(cache=True, inline="always")
+def _interp_rate(vals, nodes, w, nn, jac, moved):
+    # Σ_a w_a J_a vals[node_a]: rates of CRVs moved to another branch pick up J_a
+    if not moved:
+        return _interp(vals, nodes, w, nn)
+    x = (0.0, 0.0, 0.0)
+    for a in range(nn):
+        x = add3(x, scale3(w[a], mv3(m3(jac[a]), v3(vals[nodes[a]]))))
+    return x
+
+
+@njit(cache=True, inline="always")
+def _unit(i, z):
+    # 3-tuple with z in slot i (the complex-step perturbation of one component)
+    zero = 0.0 * z
+    return (z if i == 0 else zero, z if i == 1 else zero, z if i == 2 else zero)
+
+
+@njit(cache=True, inline="always")
+def _put(jp, row, col, x, h):
+    # jp[row:row+3, col] = Im(x)/h
+    jp[row, col] = x[0].imag / h
+    jp[row + 1, col] = x[1].imag / h
+    jp[row + 2, col] = x[2].imag / h
 
 
 @njit(cache=True)
-def _add_block(blocks, bid, i0, j0, mat, scale):
-    # blocks[bid, i0:i0+3, j0:j0+3] += scale * mat (skip absent blocks)
+def _add_block(blocks, bid, kb, scale):
+    # blocks[bid] += scale * kb (skip absent blocks)
     if bid < 0:
         return
-    for i in range(3):
-        for j in range(3):
-            blocks[bid, i0 + i, j0 + j] += scale * mat[i, j]
+    for i in range(6):
+        for j in range(6):
+            blocks[bid, i, j] += scale * kb[i, j]
+
+
+@njit(cache=True)
+def _chain(kb, tmp, ja, jb, rows, cols):
+    # kb <- diag(I, J_a)ᵀ kb diag(I, J_b) for CRVs moved to another branch (rows/cols: whether
+    # the row/column side is a nodal Ψ to transform)
+    tmp[:] = kb
+    if cols:
+        for i in range(6):
+            for j in range(3):
+                kb[i, 3 + j] = tmp[i, 3] * jb[0, j] + tmp[i, 4] * jb[1, j] + tmp[i, 5] * jb[2, j]
+        tmp[:] = kb
+    if rows:
+        for i in range(3):
+            for j in range(6):
+                kb[3 + i, j] = ja[0, i] * tmp[3, j] + ja[1, i] * tmp[4, j] + ja[2, i] * tmp[5, j]
+
+
+@njit(cache=True)
+def _copy_block(kb, jp, r0, c0):
+    # kb = jp[r0:r0+6, c0:c0+6]
+    for i in range(6):
+        for j in range(6):
+            kb[i, j] = jp[r0 + i, c0 + j]
+
+
+# ---- assembly -----------------------------------------------------------------------------------
 
 
 @njit(cache=True)
@@ -233,92 +298,110 @@ def assemble(
     ns = residual.shape[0] - 6
     c0f, c1f, c2f = factors[0], factors[1], factors[2]
     h = _H
+    ih = 1j * h
+    # work arrays, once per call (the point loops allocate nothing)
+    lp = np.zeros((3, 3))
+    jac = np.zeros((3, 3, 3))
+    jp = np.zeros((12, 12))
+    ra = np.zeros((3, 6, 9))
+    kb = np.zeros((6, 6))
+    tmp = np.zeros((6, 6))
+    ident = (0, 1, 2)
 
     # ---- stiffness points --------------------------------------------------------------------
     for p in range(sp_nodes.shape[0]):
         nn = sp_nn[p]
         nodes = sp_nodes[p]
-        lr, lp, lrd, lpd, lrdd, lpdd, jac = _gather(nodes, nn, pos, rot, rd, psid, rdd, psidd)
+        moved = _gather_rot(nodes, nn, rot, lp, jac)
         n = sp_n[p]
         dn = sp_dn[p]
         wj = sp_wj[p]
-        psi = _interp(lp, n, nn)
-        dpsi = _interp(lp, dn, nn)
-        dr = _interp(lr, dn, nn)
-        g_rp, g_psi, g_psip, _ = stiffness_point(psi, dpsi, dr, sp_c0[p], sp_e0[p], sp_s[p])
+        psi = _interp(lp, ident, n, nn)
+        dpsi = _interp(lp, ident, dn, nn)
+        dr = _interp(pos, nodes, dn, nn)
+        jet = rotation_coefficient_jet(dot3(psi, psi))
+        c0 = m3(sp_c0[p])
+        e0 = v3(sp_e0[p])
+        s = sp_s[p]
+        g_rp, g_psi, g_psip, _, _ = stiffness_point(psi, dpsi, dr, jet, c0, e0, s)
         for a in range(nn):
             d = node_dof[nodes[a]]
             if d < 0:
                 continue
-            # Ψ rows of a node moved to another branch pick up Jᵀ (chain rule)
-            rpsi = mtv(jac[a], n[a] * g_psi + dn[a] * g_psip)
+            rpsi = add3(scale3(n[a], g_psi), scale3(dn[a], g_psip))
+            if moved:  # Ψ rows of a node moved to another branch pick up Jᵀ (chain rule)
+                rpsi = mtv3(m3(jac[a]), rpsi)
             for i in range(3):
                 residual[d + i] += wj * dn[a] * g_rp[i]
                 residual[d + 3 + i] += wj * rpsi[i]
         if not with_jacobian:
             continue
         # point Jacobian: columns 0-2 ∂/∂Ψ, 3-5 ∂/∂Ψ', 6-8 ∂/∂R'; rows g_R', g_Ψ, g_Ψ'
-        jp = np.zeros((9, 9))
-        for col in range(9):
-            cp = psi.astype(np.complex128)
-            cdp = dpsi.astype(np.complex128)
-            cdr = dr.astype(np.complex128)
-            if col < 3:
-                cp[col] += 1j * h
-            elif col < 6:
-                cdp[col - 3] += 1j * h
-            else:
-                cdr[col - 6] += 1j * h
-            a1, a2, a3, _ = stiffness_point(cp, cdp, cdr, sp_c0[p], sp_e0[p], sp_s[p])
-            for i in range(3):
-                jp[i, col] = a1[i].imag / h
-                jp[3 + i, col] = a2[i].imag / h
-                jp[6 + i, col] = a3[i].imag / h
+        for i in range(3):
+            a1, a2, a3, _, _ = stiffness_point(add3(psi, _unit(i, ih)), dpsi, dr, jet, c0, e0, s)
+            _put(jp, 0, i, a1, h)
+            _put(jp, 3, i, a2, h)
+            _put(jp, 6, i, a3, h)
+        for i in range(3):
+            a1, a2, a3, _, _ = stiffness_point(psi, add3(dpsi, _unit(i, ih)), dr, jet, c0, e0, s)
+            _put(jp, 0, 3 + i, a1, h)
+            _put(jp, 3, 3 + i, a2, h)
+            _put(jp, 6, 3 + i, a3, h)
+        for i in range(3):
+            a1, a2, a3, _, _ = stiffness_point(psi, dpsi, add3(dr, _unit(i, ih)), jet, c0, e0, s)
+            _put(jp, 0, 6 + i, a1, h)
+            _put(jp, 3, 6 + i, a2, h)
+            _put(jp, 6, 6 + i, a3, h)
+        # rows of node a: R_a = dn_a g_R', Ψ_a = n_a g_Ψ + dn_a g_Ψ'
+        for a in range(nn):
+            for c in range(9):
+                for i in range(3):
+                    ra[a, i, c] = dn[a] * jp[i, c]
+                    ra[a, 3 + i, c] = n[a] * jp[3 + i, c] + dn[a] * jp[6 + i, c]
+        sc = c0f * wj
         for a in range(nn):
             for b in range(nn):
                 bid = blk_pair_sp[p, a, b]
                 if bid < 0:
                     continue
-                s = c0f * wj
-                # rows R_a: dn_a g_R'; rows Ψ_a: n_a g_Ψ + dn_a g_Ψ'
-                krr = dn[a] * dn[b] * jp[0:3, 6:9]
-                krp = dn[a] * (n[b] * jp[0:3, 0:3] + dn[b] * jp[0:3, 3:6])
-                kpr = (n[a] * jp[3:6, 6:9] + dn[a] * jp[6:9, 6:9]) * dn[b]
-                kpp = n[a] * (n[b] * jp[3:6, 0:3] + dn[b] * jp[3:6, 3:6]) + dn[a] * (
-                    n[b] * jp[6:9, 0:3] + dn[b] * jp[6:9, 3:6]
-                )
-                _add_block(blocks, bid, 0, 0, krr, s)
-                _add_block(blocks, bid, 0, 3, mm(krp, jac[b]), s)
-                _add_block(blocks, bid, 3, 0, mtm(jac[a], kpr), s)
-                _add_block(blocks, bid, 3, 3, mm(mtm(jac[a], kpp), jac[b]), s)
+                # columns of node b: R_b via dn_b ∂/∂R', Ψ_b via n_b ∂/∂Ψ + dn_b ∂/∂Ψ'
+                for i in range(6):
+                    for j in range(3):
+                        kb[i, j] = ra[a, i, 6 + j] * dn[b]
+                        kb[i, 3 + j] = n[b] * ra[a, i, j] + dn[b] * ra[a, i, 3 + j]
+                if moved:
+                    _chain(kb, tmp, jac[a], jac[b], True, True)
+                _add_block(blocks, bid, kb, sc)
 
     # ---- inertia points (distributed and lumped masses, gravity) -------------------------------
     if with_inertia:
-        v = beta[:3].copy()
-        w = beta[3:].copy()
-        vd = betad_app[:3].copy()
-        wd = betad_app[3:].copy()
+        v = v3(beta[:3])
+        w = v3(beta[3:])
+        vd = v3(betad_app[:3])
+        wd = v3(betad_app[3:])
         for p in range(mp_nodes.shape[0]):
             nn = mp_nn[p]
             nodes = mp_nodes[p]
-            lr, lp, lrd, lpd, lrdd, lpdd, jac = _gather(nodes, nn, pos, rot, rd, psid, rdd, psidd)
+            moved = _gather_rot(nodes, nn, rot, lp, jac)
             n = mp_n[p]
             wj = mp_wj[p]
-            x = np.empty((6, 3))
-            x[0] = _interp(lr, n, nn)
-            x[1] = _interp(lp, n, nn)
-            x[2] = _interp(lrd, n, nn)
-            x[3] = _interp(lpd, n, nn)
-            x[4] = _interp(lrdd, n, nn)
-            x[5] = _interp(lpdd, n, nn)
+            r = _interp(pos, nodes, n, nn)
+            psi = _interp(lp, ident, n, nn)
+            xrd = _interp(rd, nodes, n, nn)
+            xpd = _interp_rate(psid, nodes, n, nn, jac, moved)
+            xrdd = _interp(rdd, nodes, n, nn)
+            xpdd = _interp_rate(psidd, nodes, n, nn, jac, moved)
+            jet = rotation_coefficient_jet(dot3(psi, psi))
+            c0 = m3(mp_c0[p])
+            mm_ = mp_m[p]
             g_r, g_psi, f_a, m_a = inertia_point(
-                x[0], x[1], x[2], x[3], x[4], x[5], v, w, vd, wd, mp_c0[p], mp_m[p]
+                r, psi, xrd, xpd, xrdd, xpdd, v, w, vd, wd, jet, c0, mm_
             )
             for a in range(nn):
                 d = node_dof[nodes[a]]
                 if d < 0:
                     continue
-                rpsi = mtv(jac[a], g_psi)
+                rpsi = mtv3(m3(jac[a]), g_psi) if moved else g_psi
                 for i in range(3):
                     residual[d + i] += wj * n[a] * g_r[i]
                     residual[d + 3 + i] += wj * n[a] * rpsi[i]
@@ -328,64 +411,80 @@ def assemble(
             if not with_jacobian:
                 continue
             # columns 0-5: (R, Ψ) values (with rates); 6-11: (v, ω) with rates; rows g_R, g_Ψ, f, m
-            jp = np.zeros((12, 12))
-            for col in range(12):
-                cx = x.astype(np.complex128)
-                cv = v.astype(np.complex128)
-                cw = w.astype(np.complex128)
-                cvd = vd.astype(np.complex128)
-                cwd = wd.astype(np.complex128)
-                if col < 6:
-                    var = col // 3  # 0: R, 1: Ψ
-                    i = col % 3
-                    cx[var, i] += 1j * h * c0f
-                    cx[2 + var, i] += 1j * h * c1f
-                    cx[4 + var, i] += 1j * h * c2f
-                elif col < 9:
-                    cv[col - 6] += 1j * h * c1f
-                    cvd[col - 6] += 1j * h * c2f
-                else:
-                    cw[col - 9] += 1j * h * c1f
-                    cwd[col - 9] += 1j * h * c2f
+            for i in range(3):
+                e = _unit(i, ih)
                 a1, a2, a3, a4 = inertia_point(
-                    cx[0], cx[1], cx[2], cx[3], cx[4], cx[5], cv, cw, cvd, cwd, mp_c0[p], mp_m[p]
-                )
-                for i in range(3):
-                    jp[i, col] = a1[i].imag / h
-                    jp[3 + i, col] = a2[i].imag / h
-                    jp[6 + i, col] = a3[i].imag / h
-                    jp[9 + i, col] = a4[i].imag / h
+                    add3(r, scale3(c0f, e)), psi, add3(xrd, scale3(c1f, e)), xpd,
+                    add3(xrdd, scale3(c2f, e)), xpdd, v, w, vd, wd, jet, c0, mm_,
+                )  # fmt: skip
+                _put(jp, 0, i, a1, h)
+                _put(jp, 3, i, a2, h)
+                _put(jp, 6, i, a3, h)
+                _put(jp, 9, i, a4, h)
+            for i in range(3):
+                e = _unit(i, ih)
+                a1, a2, a3, a4 = inertia_point(
+                    r, add3(psi, scale3(c0f, e)), xrd, add3(xpd, scale3(c1f, e)),
+                    xrdd, add3(xpdd, scale3(c2f, e)), v, w, vd, wd, jet, c0, mm_,
+                )  # fmt: skip
+                _put(jp, 0, 3 + i, a1, h)
+                _put(jp, 3, 3 + i, a2, h)
+                _put(jp, 6, 3 + i, a3, h)
+                _put(jp, 9, 3 + i, a4, h)
+            for i in range(3):
+                e = _unit(i, ih)
+                a1, a2, a3, a4 = inertia_point(
+                    r, psi, xrd, xpd, xrdd, xpdd, add3(v, scale3(c1f, e)), w,
+                    add3(vd, scale3(c2f, e)), wd, jet, c0, mm_,
+                )  # fmt: skip
+                _put(jp, 0, 6 + i, a1, h)
+                _put(jp, 3, 6 + i, a2, h)
+                _put(jp, 6, 6 + i, a3, h)
+                _put(jp, 9, 6 + i, a4, h)
+            for i in range(3):
+                e = _unit(i, ih)
+                a1, a2, a3, a4 = inertia_point(
+                    r, psi, xrd, xpd, xrdd, xpdd, v, add3(w, scale3(c1f, e)),
+                    vd, add3(wd, scale3(c2f, e)), jet, c0, mm_,
+                )  # fmt: skip
+                _put(jp, 0, 9 + i, a1, h)
+                _put(jp, 3, 9 + i, a2, h)
+                _put(jp, 6, 9 + i, a3, h)
+                _put(jp, 9, 9 + i, a4, h)
             for a in range(nn):
                 for b in range(nn):
                     bid = blk_pair_mp[p, a, b]
-                    s = wj * n[a] * n[b]
-                    _add_block(blocks, bid, 0, 0, jp[0:3, 0:3], s)
-                    _add_block(blocks, bid, 0, 3, mm(jp[0:3, 3:6], jac[b]), s)
-                    _add_block(blocks, bid, 3, 0, mtm(jac[a], jp[3:6, 0:3]), s)
-                    _add_block(blocks, bid, 3, 3, mm(mtm(jac[a], jp[3:6, 3:6]), jac[b]), s)
-                # rigid row (forces on A) vs node b, and node a rows vs rigid columns
+                    if bid < 0:
+                        continue
+                    _copy_block(kb, jp, 0, 0)
+                    if moved:
+                        _chain(kb, tmp, jac[a], jac[b], True, True)
+                    _add_block(blocks, bid, kb, wj * n[a] * n[b])
+                # rigid rows (forces on A) vs node a, and node a rows vs rigid columns
                 bid = blk_rig_row_mp[p, a]
-                s = wj * n[a]
-                _add_block(blocks, bid, 0, 0, jp[6:9, 0:3], s)
-                _add_block(blocks, bid, 0, 3, mm(jp[6:9, 3:6], jac[a]), s)
-                _add_block(blocks, bid, 3, 0, jp[9:12, 0:3], s)
-                _add_block(blocks, bid, 3, 3, mm(jp[9:12, 3:6], jac[a]), s)
+                if bid >= 0:
+                    _copy_block(kb, jp, 6, 0)
+                    if moved:
+                        _chain(kb, tmp, jac[a], jac[a], False, True)
+                    _add_block(blocks, bid, kb, wj * n[a])
                 bid = blk_rig_col_mp[p, a]
-                _add_block(blocks, bid, 0, 0, jp[0:3, 6:9], s)
-                _add_block(blocks, bid, 0, 3, jp[0:3, 9:12], s)
-                _add_block(blocks, bid, 3, 0, mtm(jac[a], jp[3:6, 6:9]), s)
-                _add_block(blocks, bid, 3, 3, mtm(jac[a], jp[3:6, 9:12]), s)
-            _add_block(blocks, blk_rr, 0, 0, jp[6:9, 6:9], wj)
-            _add_block(blocks, blk_rr, 0, 3, jp[6:9, 9:12], wj)
-            _add_block(blocks, blk_rr, 3, 0, jp[9:12, 6:9], wj)
-            _add_block(blocks, blk_rr, 3, 3, jp[9:12, 9:12], wj)
+                if bid >= 0:
+                    _copy_block(kb, jp, 0, 6)
+                    if moved:
+                        _chain(kb, tmp, jac[a], jac[a], True, False)
+                    _add_block(blocks, bid, kb, wj * n[a])
+            if blk_rr >= 0:
+                _copy_block(kb, jp, 6, 6)
+                _add_block(blocks, blk_rr, kb, wj)
 
     # ---- nodal loads ---------------------------------------------------------------------------
     for k in range(ld_nodes.shape[0]):
         node = ld_nodes[k]
-        q_r, q_psi, f_a, m_a = nodal_load_point(
-            pos[node], rot[node], ld_ffol[k], ld_mfol[k], ld_fbody[k], ld_mbody[k], ld_off[k]
-        )
+        r = v3(pos[node])
+        psi = v3(rot[node])
+        jet = rotation_coefficient_jet(dot3(psi, psi))
+        lds = (v3(ld_ffol[k]), v3(ld_mfol[k]), v3(ld_fbody[k]), v3(ld_mbody[k]), v3(ld_off[k]))
+        q_r, q_psi, f_a, m_a = nodal_load_point(r, psi, jet, *lds)
         d = node_dof[node]
         if d >= 0:
             for i in range(3):
@@ -396,32 +495,25 @@ def assemble(
             residual[ns + 3 + i] -= m_a[i]
         if not with_jacobian:
             continue
-        jp = np.zeros((12, 6))
-        for col in range(6):
-            cr = pos[node].astype(np.complex128)
-            cp = rot[node].astype(np.complex128)
-            if col < 3:
-                cr[col] += 1j * h
-            else:
-                cp[col - 3] += 1j * h
-            a1, a2, a3, a4 = nodal_load_point(
-                cr, cp, ld_ffol[k], ld_mfol[k], ld_fbody[k], ld_mbody[k], ld_off[k]
-            )
-            for i in range(3):
-                jp[i, col] = -a1[i].imag / h
-                jp[3 + i, col] = -a2[i].imag / h
-                jp[6 + i, col] = -a3[i].imag / h
-                jp[9 + i, col] = -a4[i].imag / h
-        bid = blk_node_ld[k]
-        _add_block(blocks, bid, 0, 0, jp[0:3, 0:3], c0f)
-        _add_block(blocks, bid, 0, 3, jp[0:3, 3:6], c0f)
-        _add_block(blocks, bid, 3, 0, jp[3:6, 0:3], c0f)
-        _add_block(blocks, bid, 3, 3, jp[3:6, 3:6], c0f)
-        bid = blk_rig_row_ld[k]
-        _add_block(blocks, bid, 0, 0, jp[6:9, 0:3], c0f)
-        _add_block(blocks, bid, 0, 3, jp[6:9, 3:6], c0f)
-        _add_block(blocks, bid, 3, 0, jp[9:12, 0:3], c0f)
-        _add_block(blocks, bid, 3, 3, jp[9:12, 3:6], c0f)
+        for i in range(3):
+            a1, a2, a3, a4 = nodal_load_point(add3(r, _unit(i, ih)), psi, jet, *lds)
+            _put(jp, 0, i, a1, -h)
+            _put(jp, 3, i, a2, -h)
+            _put(jp, 6, i, a3, -h)
+            _put(jp, 9, i, a4, -h)
+        for i in range(3):
+            a1, a2, a3, a4 = nodal_load_point(r, add3(psi, _unit(i, ih)), jet, *lds)
+            _put(jp, 0, 3 + i, a1, -h)
+            _put(jp, 3, 3 + i, a2, -h)
+            _put(jp, 6, 3 + i, a3, -h)
+            _put(jp, 9, 3 + i, a4, -h)
+        _copy_block(kb, jp, 0, 0)
+        _add_block(blocks, blk_node_ld[k], kb, c0f)
+        _copy_block(kb, jp, 6, 0)
+        _add_block(blocks, blk_rig_row_ld[k], kb, c0f)
+
+
+# ---- derived outputs -----------------------------------------------------------------------------
 
 
 @njit(cache=True)
@@ -430,16 +522,24 @@ def point_strains(pos, rot, sp_nodes, sp_nn, sp_n, sp_dn, sp_c0, sp_e0, sp_s):
     npt = sp_nodes.shape[0]
     eps = np.zeros((npt, 6))
     sig = np.zeros((npt, 6))
-    dummy = np.zeros((pos.shape[0], 3))
+    lp = np.zeros((3, 3))
+    jac = np.zeros((3, 3, 3))
+    ident = (0, 1, 2)
     for p in range(npt):
         nn = sp_nn[p]
-        lr, lp, _, _, _, _, _ = _gather(sp_nodes[p], nn, pos, rot, dummy, dummy, dummy, dummy)
-        psi = _interp(lp, sp_n[p], nn)
-        dpsi = _interp(lp, sp_dn[p], nn)
-        dr = _interp(lr, sp_dn[p], nn)
-        _, _, _, e = stiffness_point(psi, dpsi, dr, sp_c0[p], sp_e0[p], sp_s[p])
-        eps[p] = e
-        sig[p] = mv(sp_s[p], e)
+        nodes = sp_nodes[p]
+        _gather_rot(nodes, nn, rot, lp, jac)
+        psi = _interp(lp, ident, sp_n[p], nn)
+        dpsi = _interp(lp, ident, sp_dn[p], nn)
+        dr = _interp(pos, nodes, sp_dn[p], nn)
+        jet = rotation_coefficient_jet(dot3(psi, psi))
+        _, _, _, gam, kap = stiffness_point(psi, dpsi, dr, jet, m3(sp_c0[p]), v3(sp_e0[p]), sp_s[p])
+        f, m = mv6(sp_s[p], gam, kap)
+        for i in range(3):
+            eps[p, i] = gam[i]
+            eps[p, 3 + i] = kap[i]
+            sig[p, i] = f[i]
+            sig[p, 3 + i] = m[i]
     return eps, sig
 
 
@@ -449,22 +549,28 @@ def point_momenta(pos, rot, rd, psid, beta, mp_nodes, mp_nn, mp_n, mp_wj, mp_c0,
     ke = 0.0
     lin = np.zeros(3)
     ang = np.zeros(3)
-    v = beta[:3].copy()
-    w = beta[3:].copy()
+    v = v3(beta[:3])
+    w = v3(beta[3:])
+    lp = np.zeros((3, 3))
+    jac = np.zeros((3, 3, 3))
+    ident = (0, 1, 2)
     for p in range(mp_nodes.shape[0]):
         nn = mp_nn[p]
-        lr, lp, lrd, lpd, _, _, _ = _gather(mp_nodes[p], nn, pos, rot, rd, psid, rd, psid)
+        nodes = mp_nodes[p]
+        moved = _gather_rot(nodes, nn, rot, lp, jac)
         n = mp_n[p]
-        r = _interp(lr, n, nn)
-        vb, ob, _, cab, _, _ = section_velocities(
-            r, _interp(lp, n, nn), _interp(lrd, n, nn), _interp(lpd, n, nn), v, w, mp_c0[p]
-        )
-        vel = np.empty(6)
-        vel[:3] = vb
-        vel[3:] = ob
-        mom = mv(mp_m[p], vel)
-        ke += 0.5 * mp_wj[p] * np.sum(vel * mom)
-        pa = mv(cab, mom[:3])
-        lin += mp_wj[p] * pa
-        ang += mp_wj[p] * (cross(r, pa) + mv(cab, mom[3:]))
+        r = _interp(pos, nodes, n, nn)
+        psi = _interp(lp, ident, n, nn)
+        co = coefficients_from_jet(psi, rotation_coefficient_jet(dot3(psi, psi)))
+        vb, ob, _, cab, _ = section_velocities(
+            r, psi, _interp(rd, nodes, n, nn),
+            _interp_rate(psid, nodes, n, nn, jac, moved), v, w, m3(mp_c0[p]), co,
+        )  # fmt: skip
+        pm, hm = mv6(mp_m[p], vb, ob)
+        ke += 0.5 * mp_wj[p] * (dot3(vb, pm) + dot3(ob, hm))
+        pa = mv3(cab, pm)
+        ha = add3(cross3(r, pa), mv3(cab, hm))
+        for i in range(3):
+            lin[i] += mp_wj[p] * pa[i]
+            ang[i] += mp_wj[p] * ha[i]
     return ke, lin, ang
