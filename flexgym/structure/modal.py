@@ -50,7 +50,7 @@ class ModalModel:
     def build(
         cls, model: BeamModel, n_elastic: int = 20, equilibrium: BeamState | None = None
     ) -> ModalModel:
-        """Linearize about ``equilibrium`` (default undeformed) and project on 6 + n_elastic modes."""
+        """Linearize about ``equilibrium`` (default: undeformed); project on 6 + n_elastic modes."""
         eq = equilibrium.copy() if equilibrium is not None else BeamState.undeformed(model.nodes0)
         pm = PerturbedMatrices(model, eq)
         modes = free_free_modes(pm.mass, pm.stiffness0, n_elastic)
@@ -128,7 +128,6 @@ class ExternalForces:
         self._clamped[model.clamped] = True
 
     def __call__(self, state: BeamState, loads: NodalLoads, gravity_a: np.ndarray) -> np.ndarray:
-        m = self.model
         active = np.any(np.hstack([loads.follower_force, loads.follower_moment, loads.body_force,
                                    loads.body_moment, loads.dead_force, loads.dead_moment]) != 0,
                         axis=1)  # fmt: skip

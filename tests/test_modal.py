@@ -1,0 +1,162 @@
+"""Linear-flexible / nonlinear-rigid (modal) and mean-axes structures against the nonlinear beam.
+
+References: the nonlinear beam they linearize (a linearization must reproduce it to second order
+in the elastic amplitude), exact algebraic identities of the tensors (Eq. 9, FORMULATION 2.4), the
+block structure of Eq. (5) (FORMULATION 2.3) and the closed-form rigid-body motion of the FMB
+(FORMULATION 3.4).
+"""
+
+import numpy as np
+import pytest
+
+from flexgym.aircraft.fmb import build_fmb, fmb_loads, rigid_body_closed_form, tip_displacement
+from flexgym.structure import (
+    BeamState,
+    NewmarkIntegrator,
+    NodalLoads,
+    Section,
+    StructureBuilder,
+    solve_static,
+)
+from flexgym.structure.modal import ModalIntegrator, ModalModel
+from flexgym.structure.perturbation import PerturbedMatrices
+
+
+@pytest.fixture(scope="module")
+def fmb12():
+    model, info = build_fmb(50.0, 12)
+    return model, info, ModalModel.build(model, n_elastic=model.n_struct)
+
+
+def test_tensors_reproduce_direct_projection(fmb12):
+    # Eq. (9): Φᵀ C(β) Φ = c_ilr β_r and Φᵀ (K(β) − K_stif) Φ = k_ilrs β_r β_s at random β;
+    # tolerances: 1e-12 relative (C, linear sampling); 1e-6 relative to the gyroscopic part (K,
+    # polarization subtracts K_stif ~ 1e8 times larger, so ε |K_stif|/|K_gyr| is the floor)
+    model, _, mm = fmb12
+    pm = PerturbedMatrices(model)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        beta = rng.normal(size=6)
+        c = mm.phi.T @ pm.damping(beta) @ mm.phi
+        assert np.abs(c - mm.tensors.damping(beta)).max() < 1e-12 * np.abs(c).max()
+        kg = mm.phi.T @ (pm.stiffness(beta) - pm.stiffness0) @ mm.phi
+        kt = mm.tensors.stiffness(beta) - mm.tensors.k_stif
+        assert np.abs(kg - kt).max() < 1e-6 * np.abs(kg).max()
+
+
+def test_damping_reproduces_rigid_gyroscopic_forces(fmb12):
+    # FORMULATION 2.1: C(η̄, β)[0; β] equals the gyroscopic forces of the rigid motion β, i.e. the
+    # residual of the beam at rest in A moving with β (no acceleration, no loads)
+    model, _, _ = fmb12
+    pm = PerturbedMatrices(model)
+    from flexgym.structure.assembly import Assembler
+
+    beta = np.array([1.0, -0.5, 0.2, 0.1, 0.3, -0.2])
+    st = BeamState.undeformed(model.nodes0)
+    st.beta = beta
+    asm = Assembler(model)
+    r = asm.evaluate(st, NodalLoads(model.n_nodes), np.zeros(3), jacobian=False).copy()
+    # minus the β-independent part: the elastic forces' round-off (ε·EA ~ 1e-6) at η̄
+    r -= asm.evaluate(BeamState.undeformed(model.nodes0), NodalLoads(model.n_nodes),
+                      np.zeros(3), jacobian=False)  # fmt: skip
+    v = np.zeros(model.n_dof)
+    v[-6:] = beta
+    assert np.allclose(pm.damping(beta) @ v, r, atol=1e-10 * np.abs(r).max())
+
+
+def deformed_free_wing():
+    # free-flying straight wing deformed statically by tip follower moments to ~25% of its span
+    sec = Section.from_properties(1e7, 1e7, 1e7, 1e4, 2e4, 4e6, 0.75, [0.1, 1e-3, 0.1])
+    b = StructureBuilder()
+    root = b.add_node([0, 0, 0])
+    right = b.add_straight_beam(root, [0, 16, 0], 8, sec, [1, 0, 0])
+    left = b.add_straight_beam(root, [0, -16, 0], 8, sec, [1, 0, 0])
+    b.add_lumped_mass(root, 50.0)
+    b.clamp(root)
+    model = b.build()
+    loads = NodalLoads(model.n_nodes)
+    loads.follower_moment[right[-1]] = [1.5e3, 0, 0]
+    loads.follower_moment[left[-1]] = [-1.5e3, 0, 0]
+    eq = solve_static(model, loads, n_load_steps=4).state
+    return model, eq, right
+
+
+def test_free_modes_separate_rigid_and_elastic_on_deformed_structure():
+    # Eq. (5) about a strongly deformed η̄: rigid modes have zero stiffness, elastic ones are
+    # M-orthogonal to them and mass-normalized (round-off: 1e-10 relative)
+    model, eq, right = deformed_free_wing()
+    tip = eq.pos[right[-1]]
+    assert abs(tip[2]) > 0.25 * 16 * 0.9  # the equilibrium really is ~25% of the span
+    mm = ModalModel.build(model, n_elastic=12, equilibrium=eq)
+    pm = PerturbedMatrices(model, eq)
+    gram = mm.phi.T @ pm.mass @ mm.phi
+    ne = mm.n_elastic
+    assert np.allclose(gram[:ne, :ne], np.eye(ne), atol=1e-10)
+    assert np.abs(gram[:ne, ne:]).max() < 1e-10 * np.abs(gram[ne:, ne:]).max()
+    assert np.abs(pm.stiffness0 @ mm.phi[:, ne:]).max() == 0.0
+    assert np.all(np.diff(mm.frequencies) >= 0) and mm.frequencies[0] > 0.5
+
+
+def run(model, integ, info, steps):
+    integ.initialize(BeamState.undeformed(model.nodes0))
+    out = []
+    integ.run(steps, callback=lambda s: out.append(np.r_[tip_displacement(model, info, s), s.beta]))
+    return np.array(out)
+
+
+def test_modal_error_is_second_order_in_amplitude():
+    # FMB (12 elements, p_R = 1, 20 s): with all modes, |modal − nonlinear| of the tip
+    # displacement scales with amplitude² (amplitude ∝ 1/σ): doubling σ must cut it by > 3
+    # (measured 4.0); and the relative error stays below 0.2% at σ = 50
+    errs, amps = [], []
+    for sigma in (25.0, 50.0):
+        model, info = build_fmb(sigma, 12)
+        loads = fmb_loads(model, info, 1.0)
+        nl = run(model, NewmarkIntegrator(model, 0.1, loads=loads, free_flying=True), info, 200)
+        mm = ModalModel.build(model, n_elastic=model.n_struct)
+        md = run(model, ModalIntegrator(mm, 0.1, loads=loads), info, 200)
+        amps.append(np.abs(nl[:, :3]).max())
+        errs.append(np.abs(md[:, :3] - nl[:, :3]).max())
+    assert errs[0] / errs[1] > 3.0, errs
+    assert errs[1] / amps[1] < 2e-3
+
+
+def test_modal_error_falls_with_modes(fmb12):
+    # truncation: 6, 18 and all elastic modes on the σ = 50 FMB, error against the nonlinear
+    model, info, mm_all = fmb12
+    loads = fmb_loads(model, info, 1.0)
+    nl = run(model, NewmarkIntegrator(model, 0.1, loads=loads, free_flying=True), info, 150)
+    errs = []
+    for ne in (6, 18, model.n_struct):
+        mm = ModalModel.build(model, n_elastic=ne) if ne != model.n_struct else mm_all
+        md = run(model, ModalIntegrator(mm, 0.1, loads=loads), info, 150)
+        errs.append(np.abs(md[:, :3] - nl[:, :3]).max())
+    assert errs[0] > errs[1] > errs[2], errs
+
+
+@pytest.mark.parametrize("fidelity", ["nonlinear", "modal", "mean-axes"])
+def test_rigid_limit_follows_closed_form(fidelity):
+    # very stiff FMB (σ = 1e5): speed v = F_T' t²/(2m) and vertical velocity −F_G' t²/(2m) of the
+    # rigid body (FORMULATION 3.4) within 0.5% at t = 20 s, for all three fidelities
+    model, info = build_fmb(1e5, 12)
+    loads = fmb_loads(model, info, 1.0)
+    if fidelity == "nonlinear":
+        integ = NewmarkIntegrator(model, 0.1, loads=loads, free_flying=True)
+    else:
+        integ = ModalIntegrator(ModalModel.build(model, 6), 0.1, loads=loads, fidelity=fidelity)
+    out = run(model, integ, info, 200)
+    ref = rigid_body_closed_form(np.array([20.0]), info.mass, 1.0)
+    assert abs(np.linalg.norm(out[-1, 3:5]) / ref["v"][0] - 1) < 5e-3
+    assert abs(out[-1, 5] / ref["v_z"][0] - 1) < 5e-3
+
+
+def test_save_and_reload(tmp_path, fmb12):
+    model, _, mm = fmb12
+    path = tmp_path / "fmb_modes.npz"
+    mm.save(path)
+    back = ModalModel.load(path, model)
+    assert np.array_equal(back.phi, mm.phi)
+    assert np.array_equal(back.tensors.k_gyr, mm.tensors.k_gyr)
+    other, _ = build_fmb(50.0, 18)
+    with pytest.raises(ValueError, match="different structure"):
+        ModalModel.load(path, other)
