@@ -68,7 +68,8 @@ def test_rejects_mesh_not_divisible_by_six():
 
 
 @pytest.mark.parametrize("p_r", [1.0, 5.0])
-def test_load_resultants_on_frame_a(p_r):
+@pytest.mark.parametrize("speed", ["prescribed", "planar", "full"])
+def test_load_resultants_on_frame_a(p_r, speed):
     """Rigid-body rows of the residual = resultants of F_T, F_C, M_C (at the CM), F_G (at P_G)."""
     model, info = build_fmb(sigma=50.0, n_elements=6)
     st = BeamState.undeformed(model.nodes0)
@@ -77,7 +78,7 @@ def test_load_resultants_on_frame_a(p_r):
         np.cos(0.2) ** 2 + 1.09 * np.sin(0.2) ** 2
     )
     t = 40.0
-    ld = fmb_loads(model, info, p_r)(t, st)
+    ld = fmb_loads(model, info, p_r, speed=speed)(t, st)
     asm = Assembler(model)
     r = asm.evaluate(st, ld, np.zeros(3), with_inertia=False, jacobian=False).copy()
     r0 = asm.evaluate(
@@ -85,7 +86,9 @@ def test_load_resultants_on_frame_a(p_r):
     ).copy()  # elastic round-off of the undeformed state
     r_s = spiral_radius(p_r)
     f_t = np.array([5.0 * t, 0.0, 0.0])
-    f_c = np.array([0.0, -info.mass * (3.0**2 + 0.4**2) / r_s, 0.0])
+    v2 = {"prescribed": (2.5 * t**2 / info.mass) ** 2, "planar": 3.0**2 + 0.4**2,
+          "full": 3.0**2 + 0.4**2 + 1.5**2}[speed]  # fmt: skip
+    f_c = np.array([0.0, -info.mass * v2 / r_s, 0.0])
     m_c = np.array([0.0, 0.0, -info.j_z * 5.0 * t / (info.mass * r_s)])
     f_g = st.c_ga.T @ np.array([0.0, 0.0, -2.0 * t])
     force = f_t + f_c + f_g

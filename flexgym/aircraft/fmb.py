@@ -16,9 +16,9 @@ open and misprints two loads):
   FORMULATION 3.2:
 
   - thrust F_T(t) = 5 N/s · t along x_A,
-  - centripetal force F_C = m |v_A|² / R_S along y_A towards the spiral centre, from the current
-    state (lagged feedback); |v_A| is the speed in the (x_A, y_A) plane by default (see
-    :func:`fmb_loads`),
+  - centripetal force F_C = m v² / R_S along y_A towards the spiral centre; by default v is the
+    prescribed rigid-body speed v(t) = 2.5 t²/m (open loop). FORMULATION 3.2's state feedback
+    v = |v_A| is an option; it makes the spiral path unstable (see :func:`fmb_loads`),
   - yaw moment M_C = J_z F_T / (m R_S) about z_A,
 
   with R_S = 80 m · p_R, m the total mass and J_z the moment of inertia of the undeformed frame
@@ -63,6 +63,12 @@ T_END = 80.0  # simulated time t_e [s] (Sec. IV.A)
 ALPHA = 0.01  # Newmark numerical damping (Sec. IV.A, Géradin & Rixen)
 N_ELEMENTS = 60  # 2-noded elements (Sec. IV.A; uniform 0.5 m mesh, FORMULATION 3.2)
 SIGMA = 50.0  # stiffness scale of Figs. 3-5 (Sec. IV.A)
+# Newton tolerance of NewmarkIntegrator. Its residual test is relative to the first iterate's
+# residual with no round-off floor; with σ = 50 and 0.5 m elements (σEA/ΔL ~ 3.5e10 N/m) the
+# elastic forces carry ~5e-5 N of round-off, above 1e3·1e-9·|r_1| for |r_1| ~ 25 N, so the default
+# 1e-9 never converges (t = 5 s). 1e-7 accepts at that floor; the increment test still holds
+# |Δq| <= 1e-7 (1 + |q|) and Newton has then converged quadratically (|Δq| ~ 1e-12 m).
+NEWTON_TOL = 1e-7
 
 
 @dataclass(frozen=True)
@@ -199,7 +205,7 @@ def fmb_loads(
     model: BeamModel,
     info: FMBInfo,
     p_r: float = 1.0,
-    speed: str = "planar",
+    speed: str = "prescribed",
     turn: int = TURN,
     thrust_rate: float = THRUST_RATE,
     dead_rate: float = DEAD_RATE,
@@ -209,14 +215,20 @@ def fmb_loads(
 
     F_T = 5 N/s · t x_A, F_C = turn · m |v_A|²/R_S y_A and M_C = turn · J_z F_T/(m R_S) z_A act at
     the undeformed CM, rigidly linked to the reference node P_G; F_G = -2 N/s · t z_G acts at
-    P_G (+ ``dead_offset``, in A). ``speed`` picks |v_A|² for F_C: ``"planar"`` = v_Ax² + v_Ay²
-    (default: the speed along the spiral, so that a rigid body follows it exactly while F_G adds
-    the vertical v_Az), ``"full"`` = |v_A|² (3-D), ``"x"`` = v_Ax² (the paper's v_Ay with its
-    thrust axis renamed).
+    P_G (+ ``dead_offset``, in A). ``speed`` picks the speed² in F_C:
+
+    * ``"prescribed"`` (default): the rigid-body speed v(t)² = (F_T' t²/(2m))², open loop, like
+      F_T(t) and M_C(t). This is the reading we adopt (see docs/fmb.md): with the prescribed yaw
+      rate M_C gives, any state feedback in F_C makes the in-plane motion a saddle,
+      δv̈ = (v/R_S)² δv, growing like exp|ψ(t)| (ψ = heading, 13.2 rad at t_e for p_R = 1), and the
+      FMB leaves the spiral (measured: |v_G| = 6 m/s instead of 39.5 m/s at 80 s for p_R = 1);
+    * ``"planar"``: v_Ax² + v_Ay² from the current state (lagged feedback), FORMULATION 3.2's
+      "|v_A|" without the vertical v_Az that F_G adds;
+    * ``"full"``: |v_A|² (3-D); ``"x"``: v_Ax² (the paper's v_Ay with the thrust axis renamed).
     """
     if turn not in (-1, 1):
         raise ValueError("turn must be +1 or -1")
-    if speed not in ("planar", "full", "x"):
+    if speed not in ("planar", "full", "x", "prescribed"):
         raise ValueError(f"unknown speed option {speed!r}")
     n, ref = model.n_nodes, info.reference_node
     r_s = spiral_radius(p_r)
@@ -231,6 +243,8 @@ def fmb_loads(
             v2 = v[0] ** 2 + v[1] ** 2
         elif speed == "full":
             v2 = float(v @ v)
+        elif speed == "prescribed":
+            v2 = (0.5 * thrust_rate * t * t / m) ** 2
         else:
             v2 = v[0] ** 2
         f_t = thrust_rate * t
@@ -344,14 +358,23 @@ def simulate_nonlinear(
     t_end: float = T_END,
     alpha: float = ALPHA,
     progress: bool = False,
-    speed: str = "planar",
+    speed: str = "prescribed",
+    tol: float = NEWTON_TOL,
 ) -> FMBHistory:
-    """Run the FMB spiral with the geometrically-exact beam (Eq. 3) in free flight, from rest."""
+    """Run the FMB spiral with the geometrically-exact beam (Eq. 3) in free flight, from rest.
+
+    ``tol`` is the integrator's Newton tolerance (see :data:`NEWTON_TOL`).
+    """
     from flexgym.structure.dynamic import NewmarkIntegrator
 
     model, info = build_fmb(sigma, n_elements)
     integ = NewmarkIntegrator(
-        model, dt, loads=fmb_loads(model, info, p_r, speed=speed), free_flying=True, alpha=alpha
+        model,
+        dt,
+        loads=fmb_loads(model, info, p_r, speed=speed),
+        free_flying=True,
+        alpha=alpha,
+        tol=tol,
     )
     integ.initialize(BeamState.undeformed(model.nodes0))
     rows: dict[str, list] = {k: [] for k in ("t", "x", "q", "b", "vg", "wg", "tip", "lt", "it")}
