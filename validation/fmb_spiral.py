@@ -11,12 +11,12 @@ Runs σ = 50, 60 elements, Δt = 0.1 s, 80 s, α = 0.01 for each p_R and writes
 Structural models plug in through :data:`RUNNERS`: a runner takes the keyword arguments
 ``sigma, p_r, n_elements, dt, t_end, alpha, speed, progress`` and returns an
 :class:`~flexgym.aircraft.fmb.FMBHistory` for the same loads (``fmb_loads``). Only the
-geometrically-exact "nonlinear" runner exists now; "modal" (Eq. 4/8) and "mean-axes" runners can be
-added to the dict, and the script then also reports the relative error norm ε of Fig. 6 against the
-nonlinear run. ``--centripetal`` lists the F_C variants of ``fmb_loads`` (``speed``): the first
-one (default "prescribed", open loop) makes the figures; the state-feedback variant "planar"
-(FORMULATION 3.2) is also run by default to show that it leaves the spiral
-(``fmb_feedback_speed.png``).
+"nonlinear" runner is the geometrically-exact beam; "modal" (Eq. 4/8) and "mean-axes" use
+``flexgym.structure.modal`` on the same loads, and the script reports their relative error norm ε
+(Fig. 6) against the nonlinear run. ``--centripetal`` lists the F_C variants of ``fmb_loads``
+(``speed``): the first one (default "prescribed", open loop) makes the figures; the state-feedback
+variant "planar" (FORMULATION 3.2) is also run by default, with the nonlinear model only, to show
+that it leaves the spiral (``fmb_feedback_speed.png``).
 
 Usage: ``python validation/fmb_spiral.py [--p-r 1 5] [--models nonlinear] [--centripetal ...]
 [--quick]``
@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 import os
 import platform
@@ -44,8 +45,12 @@ from flexgym.aircraft.fmb import FMBHistory  # noqa: E402
 
 Runner = Callable[..., FMBHistory]
 
-#: structural models for the same loads; add "modal" and "mean-axes" here when they exist
-RUNNERS: dict[str, Runner] = {"nonlinear": fmb.simulate_nonlinear}
+#: structural models for the same loads (the modal ones on fmb.N_MODES elastic modes)
+RUNNERS: dict[str, Runner] = {
+    "nonlinear": fmb.simulate_nonlinear,
+    "modal": functools.partial(fmb.simulate_modal, fidelity="modal"),
+    "mean-axes": functools.partial(fmb.simulate_modal, fidelity="mean-axes"),
+}
 
 RESULTS = ROOT / "validation" / "results"
 FIGURES = ROOT / "docs" / "figures"
@@ -294,6 +299,8 @@ def main(argv: list[str] | None = None) -> dict:
     summary: dict = {"machine": machine_info(), "cases": []}
     for speed in args.centripetal:
         for model in args.models:
+            if speed != args.centripetal[0] and model != "nonlinear":
+                continue  # the other F_C variants only show the rigid-body path
             for p_r in args.p_r:
                 print(f"FMB spiral: model={model}, F_C={speed}, sigma={args.sigma:g}, pR={p_r:g}",
                       flush=True)  # fmt: skip

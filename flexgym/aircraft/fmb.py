@@ -63,12 +63,11 @@ T_END = 80.0  # simulated time t_e [s] (Sec. IV.A)
 ALPHA = 0.01  # Newmark numerical damping (Sec. IV.A, Géradin & Rixen)
 N_ELEMENTS = 60  # 2-noded elements (Sec. IV.A; uniform 0.5 m mesh, FORMULATION 3.2)
 SIGMA = 50.0  # stiffness scale of Figs. 3-5 (Sec. IV.A)
-# Newton tolerance of NewmarkIntegrator. Its residual test is relative to the first iterate's
-# residual with no round-off floor; with σ = 50 and 0.5 m elements (σEA/ΔL ~ 3.5e10 N/m) the
-# elastic forces carry ~5e-5 N of round-off, above 1e3·1e-9·|r_1| for |r_1| ~ 25 N, so the default
-# 1e-9 never converges (t = 5 s). 1e-7 accepts at that floor; the increment test still holds
-# |Δq| <= 1e-7 (1 + |q|) and Newton has then converged quadratically (|Δq| ~ 1e-12 m).
-NEWTON_TOL = 1e-7
+N_MODES = 60  # elastic modes of modal/mean-axes runs: not in the paper (FORMULATION 3.5); see docs
+# Newton tolerance of NewmarkIntegrator (its default). Before commit 39acc77 its residual test had
+# no round-off floor and 1e-9 failed here (σEA/ΔL ~ 3.5e10 N/m leaves ~5e-5 N of round-off in
+# the elastic forces); 1e-7 was the workaround.
+NEWTON_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -368,14 +367,38 @@ def simulate_nonlinear(
     from flexgym.structure.dynamic import NewmarkIntegrator
 
     model, info = build_fmb(sigma, n_elements)
-    integ = NewmarkIntegrator(
-        model,
-        dt,
-        loads=fmb_loads(model, info, p_r, speed=speed),
-        free_flying=True,
-        alpha=alpha,
-        tol=tol,
-    )
+    loads = fmb_loads(model, info, p_r, speed=speed)
+    integ = NewmarkIntegrator(model, dt, loads=loads, free_flying=True, alpha=alpha, tol=tol)
+    meta = {"model": "nonlinear"}
+    return _run(model, info, integ, p_r, dt, t_end, alpha, speed, progress, meta)
+
+
+def simulate_modal(
+    sigma: float = SIGMA,
+    p_r: float = 1.0,
+    n_elements: int = N_ELEMENTS,
+    dt: float = DT,
+    t_end: float = T_END,
+    alpha: float = ALPHA,
+    progress: bool = False,
+    speed: str = "prescribed",
+    fidelity: str = "modal",
+    n_modes: int = N_MODES,
+) -> FMBHistory:
+    """The same run with the linear-flexible/nonlinear-rigid model (Eq. 4/8, ``fidelity="modal"``)
+    or its mean-axes approximation (``"mean-axes"``), on ``n_modes`` free-free elastic modes."""
+    from flexgym.structure.modal import ModalIntegrator, ModalModel
+
+    model, info = build_fmb(sigma, n_elements)
+    modal = ModalModel.build(model, n_elastic=n_modes)
+    loads = fmb_loads(model, info, p_r, speed=speed)
+    integ = ModalIntegrator(modal, dt, loads=loads, fidelity=fidelity, alpha=alpha)
+    meta = {"model": fidelity, "n_modes": n_modes}
+    return _run(model, info, integ, p_r, dt, t_end, alpha, speed, progress, meta)
+
+
+def _run(model, info, integ, p_r, dt, t_end, alpha, speed, progress, meta) -> FMBHistory:
+    """Initialize from rest, march to t_end and record the histories of :class:`FMBHistory`."""
     integ.initialize(BeamState.undeformed(model.nodes0))
     rows: dict[str, list] = {k: [] for k in ("t", "x", "q", "b", "vg", "wg", "tip", "lt", "it")}
 
@@ -389,8 +412,9 @@ def simulate_nonlinear(
         rows["wg"].append(c @ st.beta[3:])
         rows["tip"].append(tip_displacement(model, info, st))
         rows["lt"].append(tip_displacement(model, info, st, info.left_tip_node))
-        rep = integ.last_report
-        rows["it"].append(0 if rep is None else rep.iterations)
+        rep = getattr(integ, "last_report", None)
+        its = rep.iterations if rep is not None else getattr(integ, "last_iterations", 0)
+        rows["it"].append(its)
 
     n_steps = int(round(t_end / dt))
     t0 = _time.perf_counter()
@@ -400,7 +424,7 @@ def simulate_nonlinear(
     return FMBHistory(
         t=a["t"], position_g=a["x"], quat=a["q"], beta=a["b"], v_g=a["vg"], w_g=a["wg"],
         tip=a["tip"], left_tip=a["lt"], iterations=a["it"], wall_time=wall,
-        meta={"model": "nonlinear", "sigma": sigma, "p_r": p_r, "n_elements": n_elements,
+        meta={**meta, "sigma": info.sigma, "p_r": p_r, "n_elements": info.n_elements,
               "dt": dt, "t_end": t_end, "alpha": alpha, "n_steps": n_steps, "speed": speed,
               "mass": info.mass, "j_z": info.j_z, "cm": info.cm.tolist()},
     )  # fmt: skip
