@@ -101,7 +101,7 @@ def write_csv(path: Path, h: FMBHistory) -> None:
         w = csv.writer(f)
         w.writerow(cols)
         for row in data:
-            w.writerow([f"{v:.10g}" for v in row])
+            w.writerow([f"{v:.7g}" for v in row])
 
 
 def summarize(h: FMBHistory, p_r: float) -> dict:
