@@ -150,3 +150,88 @@ def build_hale_structure(
         fin_tip=fin_tip,
         info={"elements_per_segment": n_seg, "total_mass": model.total_mass()},
     )
+
+
+# ---- lifting surfaces (left open by the paper; our choices) ------------------------------------
+CHORDWISE_PANELS = 4  # M, as SHARPy's HALE template
+CONTROL_HINGE = 0.75  # ailerons, elevator and rudder are the aft 25 % of the chord
+AILERON_SPAN = (0.6, 1.0)  # along the flat inner member, as fractions of its length
+TAIL_SPANWISE_PANELS = 8
+FIN_SPANWISE_PANELS = 4
+
+
+@dataclass
+class HaleAircraft:
+    """Structure, lifting surfaces and their attachment: the paper's HALE, ready for coupling.
+
+    Control inputs (rad): ``elevator`` (δe > 0: trailing edge down, nose-down moment),
+    ``aileron`` (δa > 0: right trailing edge up, left down: roll to the right),
+    ``rudder`` (δr > 0: trailing edge to port: nose-left yaw). ``thrust`` (N per propeller)
+    acts along the local x of the propeller nodes (rigidly linked to the wing elastic axis).
+    """
+
+    structure: HaleStructure
+    aero_map: "AeroStructureMap"  # noqa: UP037
+    wing_stations: list[int]  # node ids along the wing lattice, left tip -> right tip
+
+    @property
+    def model(self) -> BeamModel:
+        return self.structure.model
+
+
+def _station_axes(points: np.ndarray, chord_dir: np.ndarray) -> np.ndarray:
+    # c2 along the reference line (central differences), c1 the chord direction, c3 = c1 × c2
+    tang = np.gradient(points, axis=0)
+    tang /= np.linalg.norm(tang, axis=1)[:, None]
+    c1 = np.broadcast_to(chord_dir, points.shape).copy()
+    c1 -= np.einsum("ij,ij->i", c1, tang)[:, None] * tang
+    c1 /= np.linalg.norm(c1, axis=1)[:, None]
+    c3 = np.cross(c1, tang)
+    return np.stack([c1, tang, c3], axis=2)
+
+
+def build_hale(
+    sigma: float = 1.5,
+    pdih: float = 0.25,
+    n_elements_semispan: int = 16,
+    chordwise_panels: int = CHORDWISE_PANELS,
+) -> HaleAircraft:
+    """The HALE with its wing, tail and fin lattices (frame A: x forward, y right, z down)."""
+    from flexgym.aero import Surface
+    from flexgym.aeroelastic.mapping import AeroStructureMap, SurfaceAttachment
+
+    hs = build_hale_structure(sigma, pdih, n_elements_semispan)
+    model = hs.model
+    aft = np.array([-1.0, 0.0, 0.0])
+    m = chordwise_panels
+    # wing: one surface from the left tip to the right tip through the root
+    stations = hs.left_wing[::-1] + hs.right_wing[1:]
+    pts = model.nodes0[stations]
+    n = len(stations) - 1
+    wing = Surface.rectangular("wing", CHORD, m, n, elastic_axis=0.5, hinge=CONTROL_HINGE)
+    inner = (1.0 - pdih) * SEMI_SPAN
+    y = np.abs(pts[:, 1])
+    flat = np.abs(pts[:, 2]) < 1e-9
+    on = flat & (y >= AILERON_SPAN[0] * inner - 1e-9) & (y <= AILERON_SPAN[1] * inner + 1e-9)
+    gain = np.where(on, -np.sign(pts[:, 1]), 0.0)  # right TE up for δa > 0
+    att = [SurfaceAttachment(wing, np.array(stations), np.zeros((n + 1, 3)),
+                             _station_axes(pts, aft), "aileron", gain)]  # fmt: skip
+    # tail plane and fin: rigid, hung from the reference node (the root, at the origin of A)
+    tail_pts = hs.fuselage_end + np.outer(
+        np.linspace(-TAIL_SEMI_SPAN, TAIL_SEMI_SPAN, TAIL_SPANWISE_PANELS + 1), [0, 1, 0]
+    )
+    tail = Surface.rectangular("tail", TAIL_CHORD, m, TAIL_SPANWISE_PANELS, elastic_axis=0.5,
+                               hinge=CONTROL_HINGE)  # fmt: skip
+    nt = TAIL_SPANWISE_PANELS + 1
+    att.append(SurfaceAttachment(tail, np.full(nt, hs.root), tail_pts - model.nodes0[hs.root],
+                                 _station_axes(tail_pts, aft), "elevator"))  # fmt: skip
+    fin_pts = hs.fuselage_end + np.outer(np.linspace(0.0, FIN_HEIGHT, FIN_SPANWISE_PANELS + 1),
+                                         [0, 0, -1])  # fmt: skip
+    fin = Surface.rectangular("fin", FIN_CHORD, m, FIN_SPANWISE_PANELS, elastic_axis=0.5,
+                              hinge=CONTROL_HINGE)  # fmt: skip
+    nf = FIN_SPANWISE_PANELS + 1
+    # on the fin c3 points to port, and the lattice's δ > 0 moves the trailing edge to
+    # starboard: gain −1 makes δr > 0 trailing edge to port
+    att.append(SurfaceAttachment(fin, np.full(nf, hs.root), fin_pts - model.nodes0[hs.root],
+                                 _station_axes(fin_pts, aft), "rudder", -np.ones(nf)))  # fmt: skip
+    return HaleAircraft(hs, AeroStructureMap(att, model.n_nodes), stations)

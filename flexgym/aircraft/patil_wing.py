@@ -27,3 +27,20 @@ def build_patil_wing(
     ids = b.add_straight_beam(root, [0.0, span, 0.0], n_elements, wing_section(sigma), [1, 0, 0])
     b.clamp(root)
     return PatilWing(b.build(), ids, sigma)
+
+
+def patil_aero_map(wing: PatilWing, chordwise_panels: int = 8, chord_spacing: str = "uniform"):
+    """Lattice of the Patil wing on its beam nodes (root -> tip), chord 1 m, EA at 50% chord."""
+    import numpy as np
+
+    from flexgym.aero import Surface
+    from flexgym.aeroelastic.mapping import AeroStructureMap, SurfaceAttachment
+    from flexgym.aircraft.hale import CHORD, _station_axes
+
+    nodes = np.array(wing.nodes)
+    pts = wing.model.nodes0[nodes]
+    surf = Surface.rectangular("wing", CHORD, chordwise_panels, len(nodes) - 1, elastic_axis=0.5,
+                               spacing=chord_spacing)  # fmt: skip
+    att = SurfaceAttachment(surf, nodes, np.zeros((len(nodes), 3)),
+                            _station_axes(pts, np.array([-1.0, 0.0, 0.0])))  # fmt: skip
+    return AeroStructureMap([att], wing.model.n_nodes)
