@@ -1,0 +1,149 @@
+"""Trim for steady, straight and level flight: angle of attack, elevator and thrust per propeller.
+
+The deformed shape is part of the solution: every trim iterate is a static aeroelastic equilibrium
+(the structure clamped at the reference node), and the trim residual is the clamp reaction, i.e.
+the resultant force and moment of gravity, aerodynamics and thrust on the free aircraft. Level
+flight: pitch θ = α, v_A = V (cos α, 0, sin α) in A (x forward, z down), g_A = C^{AG} g_G.
+Unknowns x = (α, δe, T) drive (F_x, F_z, M_y) to zero by Newton's method with a finite-difference
+Jacobian refreshed by Broyden updates; each iterate warm-starts from the previous shape.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexgym.aero import UVLM, AeroResult
+from flexgym.aeroelastic.static import solve_static_aeroelastic
+from flexgym.aircraft.hale import AIR_DENSITY, FLIGHT_SPEED, GRAVITY, HaleAircraft
+from flexgym.structure import BeamState, ConvergenceError, NodalLoads
+
+
+class TrimError(RuntimeError):
+    """No trim within the bounds (or no convergence); carries the last iterate and residual."""
+
+    def __init__(self, message: str, x: np.ndarray, residual: np.ndarray, history: list) -> None:
+        super().__init__(message)
+        self.x, self.residual, self.history = x, residual, history
+
+
+@dataclass
+class TrimResult:
+    alpha: float  # rad
+    elevator: float  # rad
+    thrust: float  # N per propeller
+    state: BeamState  # trimmed deformed structure (in A), β = [v_A, 0]
+    aero: AeroResult
+    vertices: list[np.ndarray]
+    residual: np.ndarray  # (F_x, F_z, M_y) at the solution
+    iterations: int
+    history: list = field(default_factory=list)
+    speed: float = FLIGHT_SPEED
+    rho: float = AIR_DENSITY
+
+    @property
+    def controls(self) -> dict[str, float]:
+        return {"elevator": self.elevator, "aileron": 0.0, "rudder": 0.0}
+
+    def tip_deflection(self, aircraft: HaleAircraft) -> float:
+        """Vertical tip deflection of the right wing, positive up (−z_A), in m."""
+        tip = aircraft.structure.right_wing[-1]
+        return float(-(self.state.pos[tip, 2] - aircraft.model.nodes0[tip, 2]))
+
+
+def thrust_loads(aircraft: HaleAircraft, thrust: float) -> NodalLoads:
+    """Propeller thrust: follower forces along the local x of the propeller nodes."""
+    loads = NodalLoads(aircraft.model.n_nodes)
+    for n in aircraft.structure.propellers:
+        loads.follower_force[n] = [thrust, 0.0, 0.0]
+    return loads
+
+
+def level_flight_kinematics(alpha: float, speed: float, g: float):
+    v_a = speed * np.array([np.cos(alpha), 0.0, np.sin(alpha)])
+    g_a = g * np.array([-np.sin(alpha), 0.0, np.cos(alpha)])
+    return v_a, g_a
+
+
+def trim_hale(
+    aircraft: HaleAircraft,
+    speed: float = FLIGHT_SPEED,
+    rho: float = AIR_DENSITY,
+    g: float = GRAVITY,
+    x0: tuple[float, float, float] = (np.deg2rad(4.0), 0.0, 2.5),
+    bounds: tuple[tuple[float, float], ...] = (
+        (np.deg2rad(-5.0), np.deg2rad(15.0)),
+        (np.deg2rad(-25.0), np.deg2rad(25.0)),
+        (0.0, 60.0),
+    ),
+    tol: float = 1e-4,
+    max_iterations: int = 25,
+    uvlm: UVLM | None = None,
+) -> TrimResult:
+    """Trim the HALE for level flight at ``speed`` (see module docstring).
+
+    Converged when |F_x|, |F_z| < tol · W and |M_y| < tol · W · c. Raises :class:`TrimError` when
+    an iterate leaves ``bounds`` twice in a row or the Newton iteration does not converge.
+    """
+    model, amap = aircraft.model, aircraft.aero_map
+    uv = uvlm if uvlm is not None else UVLM(amap.surfaces, rho=rho)
+    weight = model.total_mass() * g
+    scale = np.array([weight, weight, weight * 1.0])
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    state = BeamState.undeformed(model.nodes0)
+
+    def evaluate(x: np.ndarray, init: BeamState):
+        v_a, g_a = level_flight_kinematics(x[0], speed, g)
+        res = solve_static_aeroelastic(
+            model, amap, uv, -v_a, controls={"elevator": x[1]},
+            other_loads=thrust_loads(aircraft, x[2]), gravity_a=g_a, initial=init,
+        )  # fmt: skip
+        r = res.reaction[[0, 2, 4]] / scale
+        return r, res
+
+    x = np.array(x0, dtype=float)
+    history: list = []
+    r, res = evaluate(x, state)
+    steps = np.array([1e-3, 1e-3, 0.05])
+    jac = np.empty((3, 3))
+    for k in range(3):
+        xp = x.copy()
+        xp[k] += steps[k]
+        jac[:, k] = (evaluate(xp, res.state)[0] - r) / steps[k]
+    outside = 0
+    for it in range(1, max_iterations + 1):
+        history.append((x.copy(), r.copy()))
+        if np.all(np.abs(r) < tol):
+            v_a, _ = level_flight_kinematics(x[0], speed, g)
+            res.state.beta = np.r_[v_a, 0.0, 0.0, 0.0]
+            return TrimResult(x[0], x[1], x[2], res.state, res.aero, res.vertices, r * scale,
+                              it, history, speed, rho)  # fmt: skip
+        try:
+            dx = np.linalg.solve(jac, -r)
+        except np.linalg.LinAlgError as exc:
+            raise TrimError("singular trim Jacobian", x, r * scale, history) from exc
+        x_new = x + dx
+        if np.any(x_new < lo) or np.any(x_new > hi):
+            outside += 1
+            if outside >= 2:
+                raise TrimError(
+                    f"no trim within bounds: iterate (alpha {np.rad2deg(x_new[0]):.2f} deg, "
+                    f"elevator {np.rad2deg(x_new[1]):.2f} deg, thrust {x_new[2]:.2f} N) is outside",
+                    x_new, r * scale, history,
+                )  # fmt: skip
+            x_new = np.clip(x_new, lo, hi)
+        else:
+            outside = 0
+        try:
+            r_new, res = evaluate(x_new, res.state)
+        except ConvergenceError as exc:
+            raise TrimError(f"static aeroelastic solution failed: {exc}", x_new, r * scale,
+                            history) from exc  # fmt: skip
+        # Broyden's rank-one update of the Jacobian
+        s, yv = x_new - x, r_new - r
+        if float(s @ s) > 0:
+            jac += np.outer(yv - jac @ s, s) / float(s @ s)
+        x, r = x_new, r_new
+    raise TrimError(f"trim did not converge in {max_iterations} iterations", x, r * scale, history)
