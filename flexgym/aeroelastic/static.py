@@ -57,10 +57,12 @@ def solve_static_aeroelastic(
     initial: BeamState | None = None,
     tol: float = 1e-7,
     max_iterations: int = 60,
+    inertia_relief: bool = False,
 ) -> StaticAeroelasticResult:
     """Tightly coupled static aeroelastic solution (see module docstring).
 
-    ``free_stream_a`` is the air velocity relative to the body in A (e.g. −v_A). Raises
+    ``free_stream_a`` is the air velocity relative to the body in A (e.g. −v_A).
+    ``inertia_relief`` frees the structure (see :func:`flexgym.structure.solve_static`). Raises
     :class:`ConvergenceError` with the last state when the coupling does not converge.
     """
     u_inf = np.asarray(free_stream_a, dtype=float)
@@ -80,7 +82,8 @@ def solve_static_aeroelastic(
         aero = uvlm.solve_steady(vertices, u_ext)
         aero_loads = aero_map.nodal_loads(state, vertices, aero.forces.vertex)
         loads = combine_loads(model.n_nodes, aero_loads, other_loads)
-        res = solve_static(model, loads, gravity=gravity_a, initial=state)
+        res = solve_static(model, loads, gravity=gravity_a, initial=state,
+                           inertia_relief=inertia_relief)  # fmt: skip
         q_new = gather(model, res.state, ("pos", "rot"))
         dq = q_new - q_prev
         # Aitken Δ² relaxation of the displacement fixed point
@@ -101,8 +104,9 @@ def solve_static_aeroelastic(
         f_prev = f_tot
         history.append(change)
         if change < tol and df < max(tol, 1e-10) * 10:
-            return StaticAeroelasticResult(state, aero, vertices, aero_loads, res.reaction, it,
-                                           history)  # fmt: skip
+            # the last structural solution itself (not the relaxed iterate) is the equilibrium
+            return StaticAeroelasticResult(res.state, aero, vertices, aero_loads, res.reaction,
+                                           it, history)  # fmt: skip
         if not np.isfinite(change):
             break
     raise ConvergenceError(

@@ -147,3 +147,29 @@ def trim_hale(
             jac += np.outer(yv - jac @ s, s) / float(s @ s)
         x, r = x_new, r_new
     raise TrimError(f"trim did not converge in {max_iterations} iterations", x, r * scale, history)
+
+
+def perturbed_equilibrium(
+    aircraft: HaleAircraft, trim: TrimResult, roll: float, g: float = GRAVITY
+) -> BeamState:
+    """Static equilibrium of the trimmed aircraft banked by ``roll`` (paper Sec. IV.B.2).
+
+    Same free stream, controls and thrust as the trim; only gravity turns with the bank angle,
+    so the wings re-deform for the new load before the open-loop response starts. The aircraft
+    is free (inertia relief): the side force of the banked weight accelerates it as a whole, and
+    the shape is in equilibrium with that acceleration, so the release causes no spurious shock.
+    """
+    from flexgym.rotations import euler_to_rotation
+
+    v_a, _ = level_flight_kinematics(trim.alpha, trim.speed, g)
+    c_ga = euler_to_rotation(np.array([roll, trim.alpha, 0.0]))
+    g_a = c_ga.T @ np.array([0.0, 0.0, g])
+    uv = UVLM(aircraft.aero_map.surfaces, rho=trim.rho)
+    res = solve_static_aeroelastic(
+        aircraft.model, aircraft.aero_map, uv, -v_a, controls={"elevator": trim.elevator},
+        other_loads=thrust_loads(aircraft, trim.thrust), gravity_a=g_a, initial=trim.state,
+        inertia_relief=True,
+    )  # fmt: skip
+    st = res.state
+    st.beta = np.r_[v_a, 0.0, 0.0, 0.0]
+    return st

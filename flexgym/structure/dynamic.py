@@ -213,6 +213,13 @@ class NewmarkIntegrator:
     def _advance_frame(self, old: BeamState, st: BeamState) -> None:
         advance_frame(old, st, self.dt)
 
+    def checkpoint(self) -> BeamState:
+        """Everything needed to redo a step (for coupling iterations): the current state."""
+        return self.state
+
+    def restore(self, checkpoint: BeamState) -> None:
+        self.state = checkpoint
+
     def run(
         self,
         n_steps: int,

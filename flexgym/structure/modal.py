@@ -285,5 +285,13 @@ class ModalIntegrator:
             f"modal Newmark step did not converge at t = {st.time:.6g}", st, r,
         )  # fmt: skip
 
+    def checkpoint(self) -> tuple:
+        """Everything needed to redo a step (for coupling iterations)."""
+        return (self.y.copy(), self.u.copy(), self.a.copy(), self.state)
+
+    def restore(self, checkpoint: tuple) -> None:
+        y, u, a, st = checkpoint
+        self.y, self.u, self.a, self.state = y.copy(), u.copy(), a.copy(), st
+
     def run(self, n_steps: int, callback=None, progress: bool = False) -> BeamState:
         return run_steps(self, n_steps, callback, progress)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from flexgym.rotations import crv_rescale
@@ -57,8 +58,14 @@ def solve_static(
     tol: float = 1e-10,
     max_iterations: int = 30,
     max_cutbacks: int = 8,
+    inertia_relief: bool = False,
 ) -> StaticResult:
     """Static equilibrium under ``loads`` and ``gravity`` (acceleration vector in A, m/s²).
+
+    With ``inertia_relief`` the structure is free: the unbalanced resultant accelerates it as a
+    whole, and the solution is the shape in equilibrium with the loads and the d'Alembert forces
+    of the rigid-body acceleration β̇ (also solved for; the rigid rows vanish, η̈ = 0). This is the
+    consistent starting point of a free-flight simulation from unbalanced loads.
 
     Loads and gravity are ramped linearly over ``n_load_steps``; a step whose Newton iteration fails
     is halved (up to ``max_cutbacks`` times). Convergence: |Δq|∞ <= 1e2·tol·(1+|q|∞) together with
@@ -73,7 +80,7 @@ def solve_static(
         raise ValueError(f"gravity must be a finite 3-vector, got {gravity!r}")
     state = initial.copy() if initial is not None else BeamState.undeformed(model.nodes0)
     asm = Assembler(model)
-    with_inertia = bool(np.any(g != 0.0))
+    with_inertia = bool(np.any(g != 0.0)) or inertia_relief
     ns = model.n_struct
     # scale of the applied generalized forces: residual of the undeformed state under full load
     # minus that without load
@@ -90,7 +97,7 @@ def solve_static(
         target = min(1.0, lam + dlam)
         trial = state.copy()
         ok, iters, history = _newton(asm, trial, loads.scaled(target), target * g, with_inertia,
-                                     f_ref, tol, max_iterations)  # fmt: skip
+                                     f_ref, tol, max_iterations, inertia_relief)  # fmt: skip
         if ok:
             state, lam = trial, target
             report.steps.append((target, iters, history[-1]))
@@ -110,26 +117,35 @@ def solve_static(
     return StaticResult(state, report, r[ns:].copy())
 
 
-def _newton(asm, state, loads, g, with_inertia, f_ref, tol, max_iterations):
-    ns = asm.model.n_struct
+def _newton(asm, state, loads, g, with_inertia, f_ref, tol, max_iterations, relief=False):
+    model = asm.model
+    ns = model.n_struct
+    n = model.n_dof if relief else ns
     history: list[float] = []
     for it in range(1, max_iterations + 1):
-        r = asm.evaluate(state, loads, g, with_inertia=with_inertia, jacobian=True)[:ns]
+        r = asm.evaluate(state, loads, g, with_inertia=with_inertia, jacobian=True)[:n].copy()
         res = float(np.abs(r).max())
         history.append(res / f_ref)
         if not np.isfinite(res):
             return False, it, history
+        jac = asm.matrix(with_rigid=relief)
+        if relief:  # β̇ columns: the mass coupling ∂r/∂β̇
+            asm.evaluate(state, loads, g, factors=(0.0, 0.0, 1.0), with_inertia=True)
+            jac = sp.hstack([jac[:, :ns], asm.matrix(with_rigid=True)[:, ns:]]).tocsc()
         try:
-            dq = spla.splu(asm.matrix(with_rigid=False)).solve(-r)
+            dx = spla.splu(jac).solve(-r)
         except RuntimeError:  # singular tangent
             return False, it, history
-        scatter(asm.model, state, dq, ("pos", "rot"))
+        dq = dx[:ns]
+        scatter(model, state, dq, ("pos", "rot"))
+        if relief:
+            state.beta_dot = state.beta_dot + dx[ns:]
         rescale_rotations(state)
         qscale = 1.0 + np.abs(state.pos).max()
         # Accuracy comes from the increment test (Newton converges quadratically); the residual
         # test only guards against false convergence, because very stiff members (EA ~ 1e10) put
         # the residual's round-off floor far above tol·f_ref.
-        floor = 64.0 * np.finfo(float).eps * asm.model.stiffness_scale * qscale
+        floor = 64.0 * np.finfo(float).eps * model.stiffness_scale * qscale
         if res <= max(1e-6 * f_ref, floor) and np.abs(dq).max() <= 1e2 * tol * qscale:
             return True, it, history
         # (no early divergence test: with stiff axial members the residual legitimately jumps by

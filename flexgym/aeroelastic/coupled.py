@@ -1,0 +1,210 @@
+"""Coupled nonlinear aeroelastic flight dynamics: free-flying structure + UVLM, time marching.
+
+The UVLM works in the inertial frame G (air at rest apart from gusts; the aircraft flies through
+it, so the wake stays where it was shed, panel length V Δt). Each time step is strongly coupled:
+
+1. the structure (any fidelity: nonlinear beam, modal, mean axes — the same integrator
+   interface) advances from t_n with the current guess of the aerodynamic vertex forces (held in
+   G and mapped onto the nodes with the *current* geometry at every Newton iterate);
+2. the UVLM steps to t_{n+1} on the new lattice (positions and velocities from the structure);
+3. steps 1-2 are repeated from the same t_n (both solvers restored) with under-relaxed forces
+   until the vertex forces change by less than ``coupling_tol`` relative (or
+   ``max_coupling_iterations`` is reached; 1 gives a staggered, loosely-coupled scheme).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexgym.aero import UVLM, AeroResult
+from flexgym.aeroelastic.static import combine_loads
+from flexgym.aeroelastic.trim import TrimResult, thrust_loads
+from flexgym.aircraft.hale import GRAVITY, HaleAircraft
+from flexgym.rotations import euler_to_quaternion, quaternion_to_euler
+from flexgym.structure import BeamState, NewmarkIntegrator
+from flexgym.structure.outputs import element_moment_at_node
+
+VelocityField = Callable[[np.ndarray, float], np.ndarray]
+
+
+def _still_air(points: np.ndarray, t: float) -> np.ndarray:
+    return np.zeros_like(points)
+
+
+@dataclass
+class FlightOutputs:
+    """Outputs of one instant (SI, radians; tip deflections positive up, relative to A)."""
+
+    time: float
+    position_g: np.ndarray
+    euler: np.ndarray  # roll φ, pitch θ, yaw ψ
+    rates: np.ndarray  # p, q, r
+    airspeed: float
+    alpha: float
+    beta: float
+    tip_deflection: np.ndarray  # (right, left) −Δz_A of the wing tips
+    root_moment: np.ndarray  # section moment at the right wing root, B frame
+    aero_force_a: np.ndarray
+    iterations: int = 0
+
+    def as_row(self) -> np.ndarray:
+        return np.r_[self.time, self.position_g, self.euler, self.rates, self.airspeed,
+                     self.alpha, self.beta, self.tip_deflection, self.root_moment,
+                     self.aero_force_a, self.iterations]  # fmt: skip
+
+
+OUTPUT_COLUMNS = (
+    "t x_g y_g z_g roll pitch yaw p q r airspeed alpha beta tip_right tip_left "
+    "root_mx root_my root_mz fx_a fy_a fz_a coupling_iterations"
+).split()
+
+
+@dataclass
+class CoupledSimulation:
+    """Free-flying HALE with UVLM aerodynamics (see module docstring).
+
+    ``integrator`` is a structure integrator with ``initialize/step/checkpoint/restore`` and a
+    ``loads`` attribute (NewmarkIntegrator or ModalIntegrator); by default the nonlinear beam.
+    """
+
+    aircraft: HaleAircraft
+    trim: TrimResult
+    dt: float = 0.05
+    integrator: object | None = None
+    gust: VelocityField | None = None
+    wake_panels: int = 40
+    free_wake: bool = False
+    max_coupling_iterations: int = 4
+    coupling_tol: float = 1e-3
+    relaxation: float = 1.0
+    gravity: float = GRAVITY
+    controls: dict = field(default_factory=dict)
+    thrust: float | None = None
+
+    def __post_init__(self) -> None:
+        model = self.aircraft.model
+        if self.integrator is None:
+            self.integrator = NewmarkIntegrator(model, self.dt, free_flying=True)
+        self.integrator.loads = self._loads
+        self.integrator.gravity_g = np.array([0.0, 0.0, self.gravity])
+        self.u_ext = self.gust if self.gust is not None else _still_air
+        self.uvlm = UVLM(self.aircraft.aero_map.surfaces, rho=self.trim.rho,
+                         wake_panels=self.wake_panels, free_wake=self.free_wake)  # fmt: skip
+        self.controls = {**self.trim.controls, **self.controls}
+        if self.thrust is None:
+            self.thrust = self.trim.thrust
+        self._forces_g: list[np.ndarray] | None = None
+        self._root_element = self._find_root_element()
+
+    # ---- geometry in G -----------------------------------------------------------------------
+    def _lattice_g(self, st: BeamState):
+        amap = self.aircraft.aero_map
+        x_a = amap.vertices(st, self.controls)
+        v_rel = amap.vertex_velocities(st, x_a)
+        c = st.c_ga
+        v, w = st.beta[:3], st.beta[3:]
+        x_g = [st.position_g + x @ c.T for x in x_a]
+        v_g = [(v + np.cross(w, x) + vr) @ c.T for x, vr in zip(x_a, v_rel)]
+        return x_a, x_g, v_g
+
+    def _loads(self, t: float, st: BeamState):
+        c_ag = st.c_ga.T
+        x_a = self.aircraft.aero_map.vertices(st, self.controls)
+        f_a = [f @ c_ag.T for f in self._forces_g]
+        aero = self.aircraft.aero_map.nodal_loads(st, x_a, f_a)
+        return combine_loads(st.pos.shape[0], aero, thrust_loads(self.aircraft, self.thrust))
+
+    # ---- start -------------------------------------------------------------------------------
+    def reset(self, initial: BeamState | None = None, roll: float = 0.0) -> FlightOutputs:
+        """Start from the trimmed state (or ``initial``), banked by ``roll`` (rad)."""
+        st = (initial if initial is not None else self.trim.state).copy()
+        st.quat = euler_to_quaternion(np.array([roll, self.trim.alpha, 0.0]))
+        st.position_g = np.zeros(3)
+        st.time = 0.0
+        _, x_g, v_g = self._lattice_g(st)
+        res = self.uvlm.start(x_g, self.u_ext, self.dt, velocities=v_g, from_steady=True)
+        self._forces_g = [f.copy() for f in res.forces.vertex]
+        self.integrator.initialize(st)
+        self.aero = res
+        self.iterations = 0
+        return self.outputs()
+
+    # ---- one step ----------------------------------------------------------------------------
+    def step(self, controls: dict | None = None, thrust: float | None = None) -> FlightOutputs:
+        if controls:
+            self.controls = {**self.controls, **controls}
+        if thrust is not None:
+            self.thrust = float(thrust)
+        integ, uv = self.integrator, self.uvlm
+        cp = integ.checkpoint()
+        snap = dict(uv.__dict__)  # UVLM.step rebinds (never mutates) its state: a shallow copy
+        guess = self._forces_g
+        for k in range(1, self.max_coupling_iterations + 1):
+            integ.restore(cp)
+            self._forces_g = guess
+            st = integ.step()
+            uv.__dict__.update(snap)
+            _, x_g, v_g = self._lattice_g(st)
+            res = uv.step(x_g, self.u_ext, velocities=v_g)
+            new = res.forces.vertex
+            num = sum(float(np.abs(a - b).max()) for a, b in zip(new, guess))
+            den = max(sum(float(np.abs(a).max()) for a in new), 1e-12)
+            w = self.relaxation
+            guess = [w * a + (1.0 - w) * b for a, b in zip(new, guess)]
+            if num / den < self.coupling_tol:
+                break
+        self._forces_g = [f.copy() for f in new]
+        self.aero: AeroResult = res
+        self.iterations = k
+        return self.outputs()
+
+    # ---- outputs -----------------------------------------------------------------------------
+    def _find_root_element(self) -> int:
+        root, tip_side = self.aircraft.structure.root, self.aircraft.structure.right_wing[1]
+        for e, nodes in enumerate(self.aircraft.model.element_nodes()):
+            if nodes[0] == root and tip_side in nodes:
+                return e
+        raise RuntimeError("no right-wing root element")
+
+    def outputs(self) -> FlightOutputs:
+        st = self.integrator.state
+        hs = self.aircraft.structure
+        model = self.aircraft.model
+        c_ag = st.c_ga.T
+        wind = self.u_ext(st.position_g[None], st.time)[0]
+        v_air = st.beta[:3] - c_ag @ wind
+        speed = float(np.linalg.norm(v_air))
+        tips = [hs.right_wing[-1], hs.left_wing[-1]]
+        tip = -(st.pos[tips, 2] - model.nodes0[tips, 2])
+        return FlightOutputs(
+            time=st.time,
+            position_g=st.position_g.copy(),
+            euler=quaternion_to_euler(st.quat),
+            rates=st.beta[3:].copy(),
+            airspeed=speed,
+            alpha=float(np.arctan2(v_air[2], v_air[0])),
+            beta=float(np.arcsin(np.clip(v_air[1] / max(speed, 1e-12), -1, 1))),
+            tip_deflection=tip,
+            root_moment=element_moment_at_node(model, st, self._root_element),
+            aero_force_a=c_ag @ self.aero.total_force,
+            iterations=self.iterations,
+        )
+
+    def run(self, duration: float, progress: bool = False, callback=None) -> np.ndarray:
+        """March for ``duration`` seconds; returns the output rows (see OUTPUT_COLUMNS)."""
+        n = int(round(duration / self.dt))
+        rows = [self.outputs().as_row()]
+        it = range(n)
+        if progress:
+            from tqdm.auto import tqdm
+
+            it = tqdm(it, desc="coupled", unit="step")
+        for _ in it:
+            out = self.step()
+            rows.append(out.as_row())
+            if callback is not None:
+                callback(self, out)
+        return np.array(rows)
