@@ -142,7 +142,9 @@ class CoupledSimulation:
         cp = integ.checkpoint()
         snap = dict(uv.__dict__)  # UVLM.step rebinds (never mutates) its state: a shallow copy
         guess = self._forces_g
-        for k in range(1, self.max_coupling_iterations + 1):
+        iterations = 0
+        for _ in range(self.max_coupling_iterations):
+            iterations += 1
             integ.restore(cp)
             self._forces_g = guess
             st = integ.step()
@@ -158,7 +160,7 @@ class CoupledSimulation:
                 break
         self._forces_g = [f.copy() for f in new]
         self.aero: AeroResult = res
-        self.iterations = k
+        self.iterations = iterations
         return self.outputs()
 
     # ---- outputs -----------------------------------------------------------------------------
