@@ -1,7 +1,10 @@
 """``flexgym`` command line.
 
-``flexgym`` (or ``flexgym wing``): the HALE wing's nonlinear static deflection under gravity and its
-natural frequencies against the exact beam-theory values, as a table and a plot.
+* ``flexgym`` (or ``flexgym wing``): the HALE wing's nonlinear static deflection under gravity and
+  its natural frequencies against the exact beam-theory values, as a table and a plot;
+* ``flexgym trim --sigma 1.5 --pdih 0.25``: trim of the HALE for level flight;
+* ``flexgym simulate --sigma 1.5 --roll0-deg 10 --time 50``: open-loop coupled flight from the
+  trim (banked by roll0), written as CSV and NPZ time histories and a plot.
 """
 
 from __future__ import annotations
@@ -72,6 +75,65 @@ def _wing(args: argparse.Namespace) -> int:
     return 0
 
 
+def _trim(args: argparse.Namespace):
+    import time
+
+    from flexgym.aeroelastic.trim import trim_hale
+    from flexgym.aircraft.hale import build_hale
+
+    ac = build_hale(args.sigma, args.pdih, args.elements)
+    t0 = time.perf_counter()
+    tr = trim_hale(ac, speed=args.speed)
+    wall = time.perf_counter() - t0
+    print(f"HALE sigma = {args.sigma}, pdih = {args.pdih}, V = {args.speed} m/s "
+          f"({args.elements} elements per semi-span, M = 4, horseshoe wake)")  # fmt: skip
+    print(f"  angle of attack   {np.rad2deg(tr.alpha):8.4f} deg")
+    print(f"  elevator          {np.rad2deg(tr.elevator):8.4f} deg (trailing edge down > 0)")
+    print(f"  thrust/propeller  {tr.thrust:8.4f} N")
+    tip = tr.tip_deflection(ac)
+    print(f"  tip deflection    {tip:8.4f} m ({tip / 16:.3f} B)")
+    print(f"  {tr.iterations} Newton iterations, {wall:.2f} s")
+    return ac, tr
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from flexgym.aeroelastic.coupled import OUTPUT_COLUMNS, CoupledSimulation
+    from flexgym.aeroelastic.trim import perturbed_equilibrium
+
+    ac, tr = _trim(args)
+    roll = np.deg2rad(args.roll0_deg)
+    st0 = perturbed_equilibrium(ac, tr, roll) if roll else tr.state
+    sim = CoupledSimulation(ac, tr, dt=args.dt)
+    sim.reset(initial=st0, roll=roll)
+    rows = sim.run(args.time, progress=True)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / f"hale_s{args.sigma:g}_p{args.pdih:g}_roll{args.roll0_deg:g}"
+    np.savetxt(f"{stem}.csv", rows, delimiter=",", header=",".join(OUTPUT_COLUMNS), comments="")
+    np.savez(f"{stem}.npz", rows=rows, columns=np.array(OUTPUT_COLUMNS))
+    col = {c: i for i, c in enumerate(OUTPUT_COLUMNS)}
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
+    t = rows[:, 0]
+    ax[0].plot(t, np.rad2deg(rows[:, col["roll"]]))
+    ax[0].set(xlabel="t (s)", ylabel="roll (deg)")
+    ax[1].plot(rows[:, col["y_g"]], rows[:, col["x_g"]])
+    ax[1].set(xlabel="y_G (m)", ylabel="x_G (m)", title="trajectory")
+    ax[1].axis("equal")
+    ax[2].plot(t, rows[:, col["tip_right"]] / 16, label="right")
+    ax[2].plot(t, rows[:, col["tip_left"]] / 16, label="left")
+    ax[2].set(xlabel="t (s)", ylabel="tip deflection / B")
+    ax[2].legend()
+    fig.tight_layout()
+    fig.savefig(f"{stem}.png", dpi=120)
+    print(f"time history: {stem}.csv / .npz, plot: {stem}.png")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="flexgym", description=__doc__)
     sub = parser.add_subparsers(dest="command")
@@ -80,7 +142,23 @@ def main(argv: list[str] | None = None) -> int:
         q.add_argument("--sigma", type=float, default=1.0, help="stiffness factor σ")
         q.add_argument("--elements", type=int, default=16, help="three-noded elements")
         q.add_argument("--output", default="results/wing.png", help="plot file")
+    for name in ("trim", "simulate"):
+        q = sub.add_parser(name, help=f"HALE {name}")
+        q.add_argument("--sigma", type=float, default=1.5, help="stiffness factor σ")
+        q.add_argument("--pdih", type=float, default=0.25, help="dihedral span fraction")
+        q.add_argument("--speed", type=float, default=30.0, help="flight speed (m/s)")
+        q.add_argument("--elements", type=int, default=16, help="elements per semi-span")
+        if name == "simulate":
+            q.add_argument("--roll0-deg", type=float, default=10.0, help="initial bank")
+            q.add_argument("--time", type=float, default=50.0, help="duration (s)")
+            q.add_argument("--dt", type=float, default=0.05, help="time step (s)")
+            q.add_argument("--output", default="results", help="output folder")
     args = parser.parse_args(argv)
+    if args.command == "trim":
+        _trim(args)
+        return 0
+    if args.command == "simulate":
+        return _simulate(args)
     return _wing(args)
 
 
