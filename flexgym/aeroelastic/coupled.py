@@ -75,7 +75,7 @@ class CoupledSimulation:
     dt: float = 0.05
     integrator: object | None = None
     gust: VelocityField | None = None
-    wake_panels: int = 40
+    wake_panels: int = 20  # V Δt = 1.5 m at 30 m/s, 0.05 s: 30 chords, the tail is at 10
     free_wake: bool = False
     max_coupling_iterations: int = 4
     coupling_tol: float = 1e-3
