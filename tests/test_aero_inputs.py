@@ -137,3 +137,29 @@ def test_control_deflection_convention_and_lu_reuse():
     r1 = s.step([X1], U)
     assert s.n_factorizations == 2
     assert r1.total_force[2] > r0.total_force[2]
+
+
+def test_ring_averaged_normalwash_option():
+    """normalwash_samples must be an integer >= 1; for an air velocity linear in position
+    (uniform stream plus a linear upwash ramp) the ring average equals the collocation value
+    (collocation point = ring centre), so the solution is unchanged to round-off."""
+    surf, X = _wing()
+    for bad in (0, -1, 2.5):
+        with pytest.raises(ValueError, match="normalwash_samples"):
+            UVLM([surf], rho=1.0, normalwash_samples=bad)
+
+    def ramp(p, t):
+        v = np.empty_like(p)
+        v[:] = [10.0, 0.0, 0.5]
+        v[:, 2] += 0.3 * p[:, 0] - 0.1 * p[:, 1] + 0.2 * t
+        return v
+
+    ref = UVLM([surf], rho=1.0).solve_steady([X], ramp)
+    avg = UVLM([surf], rho=1.0, normalwash_samples=5).solve_steady([X], ramp)
+    np.testing.assert_allclose(avg.gamma[0], ref.gamma[0], rtol=1e-10, atol=1e-12)
+    s1, s5 = UVLM([surf], rho=1.0), UVLM([surf], rho=1.0, normalwash_samples=5)
+    for s in (s1, s5):
+        s.start([X], ramp, dt=0.05)
+    for _ in range(3):
+        r1, r5 = s1.step([X], ramp), s5.step([X], ramp)
+    np.testing.assert_allclose(r5.gamma[0], r1.gamma[0], rtol=1e-10, atol=1e-12)

@@ -33,23 +33,27 @@ def _lift_slope(AR: float, M: int, N: int, **kw) -> float:
 
 
 @pytest.mark.parametrize("AR, tuck", [(4, 3.624), (8, 4.586), (32, 5.701)])
-def test_rectangular_lift_slope_vs_tuck(AR, tuck):
+def test_rectangular_lift_slope_vs_tuck(AR, tuck, record):
     """Rectangular flat plate CL_alpha vs Tuck (1993) fit (B1), tolerance 2 %.
 
     Mesh M = 8 chordwise (uniform), N = 40 spanwise (cosine); the mesh-convergence table
     in docs/aero.md shows the remaining discretization error (VLM converges from above).
     """
     cla = _lift_slope(AR, 8, 40)
+    record(f"B1 rectangular plate AR={AR} (M=8, N=40): CL_alpha", cla, tuck, 0.02,
+           "Tuck (1993) fit", unit="/rad")
     assert abs(cla / tuck - 1.0) < 0.02, cla
 
 
-def test_two_dimensional_limit():
+def test_two_dimensional_limit(record):
     """AR = 1e4 wing (SHARPy test_infinite_span analogue, B1): CL_alpha = 2 pi within 1 %."""
     cla = _lift_slope(1e4, 8, 8, span_spacing="uniform")
+    record("B1 2-D limit AR=1e4 (M=8, N=8): CL_alpha", cla, 2 * np.pi, 0.01,
+           "thin aerofoil 2 pi", unit="/rad")
     assert abs(cla / (2 * np.pi) - 1.0) < 0.01, cla
 
 
-def test_elliptic_wing_lifting_line():
+def test_elliptic_wing_lifting_line(record):
     """Elliptic planform, AR = 25.5 (straight quarter-chord line, cosine spacing, M = 4,
     N = 100: the near-field Kutta-Joukowski drag converges slowly in N, see docs/aero.md).
 
@@ -67,11 +71,15 @@ def test_elliptic_wing_lifting_line():
     AR = b**2 / area
     CL, CD = _coefficients(res, area)
     cla_ref = 2 * np.pi * AR / (AR + 2)
+    record("B1 elliptic wing AR=25.5 (M=4, N=100): CL_alpha", CL / ALPHA, cla_ref, 0.02,
+           "lifting line 2 pi AR/(AR+2)", unit="/rad")
+    record("B1 elliptic wing AR=25.5 (M=4, N=100): CD_i", CD, CL**2 / (np.pi * AR), 0.02,
+           "lifting line CL^2/(pi AR), near-field KJ drag")
     assert abs(CL / ALPHA / cla_ref - 1) < 0.02, (CL / ALPHA, cla_ref)
     assert abs(CD / (CL**2 / (np.pi * AR)) - 1) < 0.02, (CD, CL**2 / (np.pi * AR))
 
 
-def test_flap_effectiveness_thin_airfoil():
+def test_flap_effectiveness_thin_airfoil(record):
     """Trailing-edge flap, E = 25 % chord, AR = 1e4 (2-D limit), M = 16.
 
     Thin-airfoil theory (Abbott & von Doenhoff 1959, sec. 4.3; Anderson, Fundamentals of
@@ -92,6 +100,8 @@ def test_flap_effectiveness_thin_airfoil():
         res = solver.solve_steady([surf.vertices(R, C, delta)], u)
         cl.append(_coefficients(res, float(res.areas.sum()), alpha=0.0)[0])
     slope = (cl[1] - cl[0]) / (2 * d)
+    record("B1 flap E=25% AR=1e4 (M=16): dCL/d delta", slope, ref, 0.03,
+           "thin aerofoil 2(pi - th_h + sin th_h)", unit="/rad")
     assert cl[1] > 0 > cl[0]
     assert abs(slope / ref - 1) < 0.03, (slope, ref)
 

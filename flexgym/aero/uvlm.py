@@ -88,6 +88,14 @@ class UVLM:
     free_wake : convect the wake with the induced velocity as well (else prescribed).
     steady_wake_length : horseshoe length for steady solutions (m; default 100 x the
         lattice extent, min 1000 x the largest chord).
+    normalwash_samples : chordwise points per ring at which ``u_ext`` enters the boundary
+        condition.  1 (default): the collocation point (classical VLM).  n > 1: the mean of
+        (u_ext - v) . n over n points evenly spaced (midpoint rule) along the ring's chordwise
+        centre line, from its front to its rear bound segment.  The collocation point is the
+        ring centre, so the mean equals the point value for fields linear in x (free stream,
+        plunge, pitch, ramps) and differs by O(h^2) for smooth ones; for discontinuous gusts
+        (sharp-edged fronts) it replaces the one-panel-per-collocation-point staircase by the
+        covered fraction of the ring (docs/aero.md, Kussner).
     """
 
     def __init__(
@@ -98,6 +106,7 @@ class UVLM:
         wake_panels: int = 100,
         free_wake: bool = False,
         steady_wake_length: float | None = None,
+        normalwash_samples: int = 1,
     ) -> None:
         if not (np.isfinite(rho) and rho > 0.0):
             raise ValueError(f"air density rho must be > 0, got {rho}")
@@ -105,6 +114,10 @@ class UVLM:
             raise ValueError(f"core_radius must be >= 0, got {core_radius}")
         if int(wake_panels) < 1:
             raise ValueError(f"wake_panels must be >= 1, got {wake_panels}")
+        if int(normalwash_samples) != normalwash_samples or int(normalwash_samples) < 1:
+            raise ValueError(f"normalwash_samples must be an integer >= 1, got "
+                             f"{normalwash_samples}")
+        self.normalwash_samples = int(normalwash_samples)
         self.lattice = BoundLattice(list(surfaces))
         self.surfaces = self.lattice.surfaces
         self.rho = float(rho)
@@ -157,6 +170,21 @@ class UVLM:
         if not (np.isfinite(dt) and dt > 0.0):
             raise ValueError(f"time step dt must be > 0, got {dt}")
         return float(dt)
+
+    def _ext_normalwash(self, geo: Geometry, u_ext: VelocityField, t: float,
+                        u_c: np.ndarray) -> np.ndarray:
+        """(u_ext - v_surface) . n per ring (n_r,): at the collocation point (``u_c``) or
+        averaged along the ring's chordwise centre line (``normalwash_samples`` > 1)."""
+        ns = self.normalwash_samples
+        if ns > 1:
+            q = self.lattice.quad  # corners 00, 10, 11, 01: front = 00-01, rear = 10-11
+            front = 0.5 * (geo.P[q[:, 0]] + geo.P[q[:, 3]])
+            rear = 0.5 * (geo.P[q[:, 1]] + geo.P[q[:, 2]])
+            frac = (np.arange(ns) + 0.5) / ns
+            pts = (front[None] + frac[:, None, None] * (rear - front)[None]).reshape(-1, 3)
+            u_c = self._u(u_ext, pts, t).reshape(ns, -1, 3).mean(axis=0)
+        # surface velocities are linear across a ring: the centre value is the mean
+        return np.einsum("ij,ij->i", u_c - geo.v_colloc, geo.normal)
 
     def _wake_segments(
         self, wx: list[np.ndarray], wg: list[np.ndarray]
@@ -287,7 +315,7 @@ class UVLM:
         )
         u_all = self._u(u_ext, np.concatenate([geo.colloc, geo.mid]), t)
         u_c, u_mid = u_all[: lat.n_r], u_all[lat.n_r :]
-        rhs = -np.einsum("ij,ij->i", u_c - geo.v_colloc, geo.normal)
+        rhs = -self._ext_normalwash(geo, u_ext, t, u_c)
         gamma = self._solve(self._factor(A), rhs)
         self._wx = wx
         self._wg = [gamma[r][None, :].copy() for r in lat.te_ring]
@@ -338,7 +366,7 @@ class UVLM:
         geo = lat.geometry(list(vertices), None if velocities is None else list(velocities))
         u_all = self._u(u_ext, np.concatenate([geo.colloc, geo.mid]), t0)
         u_c, u_mid = u_all[: lat.n_r], u_all[lat.n_r :]
-        rhs = -np.einsum("ij,ij->i", u_c - geo.v_colloc, geo.normal)
+        rhs = -self._ext_normalwash(geo, u_ext, t0, u_c)
         gamma = self._solve(self._unsteady_lu(geo), rhs)
         self._wx = [geo.P[te][None].copy() for te in lat.te_rv]
         self._wg = [np.zeros((0, n)) for n in lat.N]
@@ -408,7 +436,8 @@ class UVLM:
         tg = np.concatenate([geo.colloc, geo.mid])
         u_all = self._u(u_ext, tg, t_new)
         uw_all = self._ind(tg, a_w, b_w, g_w)
-        rhs = -np.einsum("ij,ij->i", u_all[:n_r] + uw_all[:n_r] - geo.v_colloc, geo.normal)
+        rhs = -(self._ext_normalwash(geo, u_ext, t_new, u_all[:n_r])
+                + np.einsum("ij,ij->i", uw_all[:n_r], geo.normal))
         gamma = self._solve(self._unsteady_lu(geo), rhs)
         dgdt = (gamma - gamma_old) / dt
         forces = self._loads(geo, gamma, dgdt, u_all[n_r:], uw_all[n_r:])
