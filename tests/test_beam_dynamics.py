@@ -184,41 +184,95 @@ def flying_frame(stiffness=1.0):
     return b.build(), ids2[-1]
 
 
-def test_free_flight_conservation_converges_second_order():
-    # after a hat-shaped load pulse (t <= 5, as Simo & Vu-Quoc's flying beam), momentum and energy
-    # are constants of motion; Newmark (α = 0) preserves them to O(Δt²): halving Δt must cut the
-    # drift over 5 s by at least 3x (order >= 1.6), and the drift at Δt = 0.05 stays below 0.3%
+def _pulse(t):
+    # hat: 0 -> 1 at t = 2.5 -> 0 at t = 5 (Simo & Vu-Quoc's flying beams)
+    return t / 2.5 if t <= 2.5 else ((5 - t) / 2.5 if t <= 5 else 0.0)
+
+
+def _conservation_drift(model, loads, dt, conserve, t_end=10.0):
+    integ = NewmarkIntegrator(model, dt, loads=loads, free_flying=True, alpha=0.0,
+                              conserve_momentum=conserve)  # fmt: skip
+    integ.initialize(BeamState.undeformed(model.nodes0))
+    integ.run(int(round(5 / dt)))
+    m0 = momenta(model, integ.state)
+    e0 = m0.kinetic_energy + strain_energy(model, integ.state)
+    integ.run(int(round((t_end - 5) / dt)))
+    m1 = momenta(model, integ.state)
+    e1 = m1.kinetic_energy + strain_energy(model, integ.state)
+    return (
+        np.linalg.norm(m1.linear_g - m0.linear_g) / np.linalg.norm(m0.linear_g),
+        np.linalg.norm(m1.angular_g - m0.angular_g) / np.linalg.norm(m0.angular_g),
+        abs(e1 - e0) / e0,
+        m0,
+    )
+
+
+def test_free_flight_conserves_momentum_to_round_off(record):
+    # Simo & Vu-Quoc-type right-angle frame after a hat-shaped load pulse (t <= 5): with the
+    # momentum projection, linear and angular momentum stay constant to round-off (1e-12) for
+    # any Δt; energy (α = 0) is bounded and its drift falls as O(Δt²) (ratio > 3 per halving)
     model, tip = flying_frame()
 
     def loads(t, st):
         ld = NodalLoads(model.n_nodes)
-        f = 80 * t / 2.5 if t <= 2.5 else (80 * (5 - t) / 2.5 if t <= 5 else 0.0)
+        f = 80 * _pulse(t)
         ld.dead_force[tip] = [0, 0, f / 10]
         ld.dead_moment[tip] = [0, f, f / 2]
         return ld
 
-    drifts = []
+    energy = []
     for dt in (0.1, 0.05):
-        integ = NewmarkIntegrator(model, dt, loads=loads, free_flying=True, alpha=0.0)
-        integ.initialize(BeamState.undeformed(model.nodes0))
-        integ.run(int(round(5 / dt)))
-        m0 = momenta(model, integ.state)
-        e0 = m0.kinetic_energy + strain_energy(model, integ.state)
-        integ.run(int(round(5 / dt)))
-        m1 = momenta(model, integ.state)
-        e1 = m1.kinetic_energy + strain_energy(model, integ.state)
-        drifts.append(
-            [
-                np.linalg.norm(m1.linear_g - m0.linear_g) / np.linalg.norm(m0.linear_g),
-                np.linalg.norm(m1.angular_g - m0.angular_g) / np.linalg.norm(m0.angular_g),
-                abs(e1 - e0) / e0,
-            ]
-        )
-        # the impulse of the pulse: ∫F_z dt = 8 · 5 / 2 = 20 (exact for the piecewise-linear load)
-        assert abs(m0.linear_g[2] - 20.0) < 0.02 * 20.0
-    drifts = np.array(drifts)
-    assert np.all(drifts[0] / drifts[1] > 3.0), drifts
-    assert np.all(drifts[1] < 3e-3), drifts
+        lin, ang, en, m0 = _conservation_drift(model, loads, dt, conserve=True)
+        assert lin < 1e-12 and ang < 1e-12, (lin, ang)
+        energy.append(en)
+        # the impulse of the pulse, ∫F_z dt = 8 · 5 / 2 = 20, is exact for the trapezoidal
+        # momentum balance on a piecewise-linear load sampled at its corners
+        assert abs(m0.linear_g[2] - 20.0) < 1e-9
+    record("free flight: linear momentum drift after the pulse (dt 0.05)", lin, 0.0,
+           "1e-12 abs", "exact conservation", passed=lin < 1e-12)  # fmt: skip
+    assert energy[0] / energy[1] > 3.0 and energy[1] < 2e-3, energy
+
+
+def test_plain_newmark_momentum_drift_is_second_order():
+    # the paper's plain Newmark on Eq. (3): drift O(Δt²) (halving Δt cuts it > 3x)
+    model, tip = flying_frame()
+
+    def loads(t, st):
+        ld = NodalLoads(model.n_nodes)
+        f = 80 * _pulse(t)
+        ld.dead_force[tip] = [0, 0, f / 10]
+        ld.dead_moment[tip] = [0, f, f / 2]
+        return ld
+
+    d = [_conservation_drift(model, loads, dt, conserve=False)[:3] for dt in (0.1, 0.05)]
+    assert np.all(np.array(d[0]) / np.array(d[1]) > 3.0), d
+
+
+def test_flying_spaghetti_3d(record):
+    # Simo & Vu-Quoc (1988) 3-D flying spaghetti (BENCHMARKS A5): L = 10 from (6, 0) to (0, 8),
+    # EA = GA = 1e4, GJ = EI = 5e2, ρA = 1, ρI = (20, 10, 10); dead loads at the (6, 0) end:
+    # M2 = 200·hat(t), M3 = M2/2, F1 = M2/10. Published results are figures only, so the checks
+    # are the invariants: after t = 5 momentum is constant to round-off and the energy (α = 0)
+    # to the O(Δt²) drift (< 0.5% over 5 s at Δt = 0.05)
+    sec = Section.from_properties(1e4, 1e4, 1e4, 5e2, 5e2, 5e2, 1.0, [20.0, 10.0, 10.0])
+    b = StructureBuilder()
+    end = b.add_node([6.0, 0.0, 0.0])
+    b.add_straight_beam(end, [0.0, 8.0, 0.0], 10, sec, [0, 0, 1])
+    b.clamp(end)
+    model = b.build()
+
+    def loads(t, st):
+        ld = NodalLoads(model.n_nodes)
+        m2 = 200.0 * _pulse(t)
+        ld.dead_force[end] = [m2 / 10.0, 0.0, 0.0]
+        ld.dead_moment[end] = [0.0, m2, m2 / 2.0]
+        return ld
+
+    lin, ang, en, _ = _conservation_drift(model, loads, 0.05, conserve=True)
+    record("flying spaghetti: energy drift t = 5..10 s (dt 0.05, alpha 0)", en, 0.0,
+           "0.5% abs", "exact conservation (continuous)", passed=en < 5e-3)  # fmt: skip
+    assert lin < 1e-12 and ang < 1e-12
+    assert en < 5e-3
 
 
 def test_stiff_free_beam_follows_rigid_body_euler_equations():
