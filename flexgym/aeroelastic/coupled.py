@@ -147,7 +147,8 @@ class CoupledSimulation:
             iterations += 1
             integ.restore(cp)
             self._forces_g = guess
-            st = integ.step()
+            integ.step()
+            st = integ.state
             uv.__dict__.update(snap)
             _, x_g, v_g = self._lattice_g(st)
             res = uv.step(x_g, self.u_ext, velocities=v_g)

@@ -28,6 +28,7 @@ from flexgym.structure.dynamic import advance_frame, run_steps
 from flexgym.structure.errors import BeamInputError, ConvergenceError
 from flexgym.structure.free_modes import free_free_modes
 from flexgym.structure.loads import LoadSpec, NodalLoads, evaluate_loads
+from flexgym.structure.modal_kernels import modal_residual_jacobian
 from flexgym.structure.model import BeamModel
 from flexgym.structure.perturbation import ModalTensors, PerturbedMatrices, modal_tensors
 from flexgym.structure.state import BeamState
@@ -157,6 +158,16 @@ class ExternalForces:
         return q
 
 
+class _FrameOnly:
+    """The frame part of a state (β, quaternion, position, time): all a load-free step needs."""
+
+    def __init__(self, st) -> None:
+        self.beta = st.beta.copy()
+        self.quat = st.quat.copy()
+        self.position_g = st.position_g.copy()
+        self.time = st.time
+
+
 class ModalIntegrator:
     """Newmark-β time marching of the modal (``"modal"``) or mean-axes (``"mean-axes"``) model."""
 
@@ -201,29 +212,30 @@ class ModalIntegrator:
             self.k_stif[:ne, :ne] = t.k_stif[:ne, :ne]
             self.k_gyr = None
         self.f0 = t.f0
+        self._no_gyr = np.zeros((m, m, 6, 6))
         self.y = np.zeros(m)
         self.u = np.zeros(m)
         self.a = np.zeros(m)
-        self.state = modal.equilibrium.copy()
+        self._state: BeamState | None = modal.equilibrium.copy()
+        self._frame = None
         self.last_iterations = 0
 
     # ---- modal residual --------------------------------------------------------------------
-    def _residual(self, y, u, a, st):
-        beta = self.phi_r @ u
-        k = self.k_stif if self.k_gyr is None else self.k_stif + np.einsum(
-            "ilrs,r,s->il", self.k_gyr, beta, beta)  # fmt: skip
-        c = np.einsum("ilr,r->il", self.c, beta)
+    def _generalized_forces(self, st: BeamState) -> np.ndarray:
+        """Φᵀ Q_ext at the nodal state ``st`` (zero without loads and gravity)."""
+        if self.loads is None and not np.any(self.gravity_g):
+            return np.zeros(self.modal.n_modes)
         loads = evaluate_loads(self.loads, self.modal.model.n_nodes, st.time, st)
         g_a = st.c_ga.T @ self.gravity_g
-        q = self.modal.phi.T @ self.forces(st, loads, g_a)
-        return self.mass @ a + c @ u + k @ y + self.f0 - q, beta, c, k
+        return self.modal.phi.T @ self.forces(st, loads, g_a)
 
-    def _jacobian(self, y, u, beta, c, k, factors):
-        c0, c1, c2 = factors
-        du = c + np.einsum("ilr,l->ir", self.c, u) @ self.phi_r
-        if self.k_gyr is not None:
-            du += 2.0 * np.einsum("ilrs,s,l->ir", self.k_gyr, beta, y) @ self.phi_r
-        return c0 * k + c1 * du + c2 * self.mass
+    def _residual(self, y, u, a, st, factors=(1.0, 0.0, 0.0)):
+        q = self._generalized_forces(st)
+        kg = self.k_gyr if self.k_gyr is not None else self._no_gyr
+        return modal_residual_jacobian(
+            self.mass, self.c, self.k_stif, kg, self.phi_r, self.f0, q, y, u, a,
+            *factors, self.k_gyr is not None,
+        )  # fmt: skip
 
     def _sync(self, st: BeamState) -> None:
         self.modal.nodal_state(self.y, self.u, self.a, st)
@@ -249,41 +261,66 @@ class ModalIntegrator:
         self.a = np.zeros_like(self.y)
         st = state.copy()
         self._sync(st)
-        r, *_ = self._residual(self.y, self.u, self.a, st)
+        r, _, _ = self._residual(self.y, self.u, self.a, st)
         self.a = np.linalg.solve(self.mass, -r)
         self._sync(st)
         self.state = st
         return st
 
-    def step(self) -> BeamState:
+    def step(self) -> None:
+        """Advance by Δt; the nodal state is then available as :attr:`state` (rebuilt lazily)."""
         h, gam, bn = self.dt, self.gamma, self.beta_n
-        old = self.state
+        old = self.state if self._state is not None else self._frame
         y = self.y + h * self.u + (0.5 - bn) * h * h * self.a
         u = self.u + (1.0 - gam) * h * self.a
         a = np.zeros_like(self.a)
         c1, c2 = gam / (bn * h), 1.0 / (bn * h * h)
-        st = old.copy()
-        st.time = old.time + h
         scale = 1.0 + np.abs(y).max()
+        # loads that may depend on the nodal state need it at every iterate; otherwise only the
+        # frame (quaternion, position) is advanced, and the nodal state is rebuilt on demand
+        state_loads = self.loads is not None or bool(np.any(self.gravity_g))
+        st = old.copy() if state_loads else _FrameOnly(old)
+        st.time = old.time + h
         for it in range(1, self.max_iterations + 1):
             self.y, self.u, self.a = y, u, a
-            self._sync(st)
-            advance_frame(old, st, h)
-            r, beta, c, k = self._residual(y, u, a, st)
+            st.beta = self.phi_r @ u
+            if state_loads:
+                self._sync(st)
+                advance_frame(old, st, h)
+            r, jac, _ = self._residual(y, u, a, st, (1.0, c1, c2))
             if not np.all(np.isfinite(r)):
-                raise ConvergenceError(f"non-finite modal residual at t = {st.time:.6g}", st, r)
-            dx = np.linalg.solve(self._jacobian(y, u, beta, c, k, (1.0, c1, c2)), -r)
+                raise ConvergenceError(f"non-finite modal residual at t = {st.time:.6g}", None, r)
+            dx = np.linalg.solve(jac, -r)
             y, u, a = y + dx, u + c1 * dx, a + c2 * dx
             if np.abs(dx).max() <= self.tol * scale:
                 self.y, self.u, self.a = y, u, a
-                self._sync(st)
+                st.beta = self.phi_r @ u
                 advance_frame(old, st, h)
-                self.state = st
+                if state_loads:
+                    self._sync(st)
+                    self._state = st
+                else:
+                    self._state, self._frame = None, st
                 self.last_iterations = it
-                return st
+                return
         raise ConvergenceError(
-            f"modal Newmark step did not converge at t = {st.time:.6g}", st, r,
+            f"modal Newmark step did not converge at t = {st.time:.6g}", None, r,
         )  # fmt: skip
+
+    @property
+    def state(self) -> BeamState:
+        """Nodal state (rebuilt from the modal coordinates when first asked for after a step)."""
+        if self._state is None:
+            f = self._frame
+            st = self.modal.equilibrium.copy()
+            st.quat, st.position_g, st.time = f.quat, f.position_g, f.time
+            self._sync(st)
+            self._state = st
+        return self._state
+
+    @state.setter
+    def state(self, value: BeamState) -> None:
+        self._state = value
 
     def checkpoint(self) -> tuple:
         """Everything needed to redo a step (for coupling iterations)."""
