@@ -12,10 +12,14 @@ Every number the paper leaves open is set here once, with where it comes from:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flexgym.structure import BeamModel, Section, StructureBuilder
+
+if TYPE_CHECKING:  # the aeroelastic package imports this module
+    from flexgym.aeroelastic.mapping import AeroStructureMap
 
 # ---- Table 2 of the paper (Section IV.B) -------------------------------------------------------
 SEMI_SPAN = 16.0  # B, m, measured along the (kinked) beam
