@@ -1,0 +1,109 @@
+"""Helpers shared by the HALE validation scripts and the coupled benchmark.
+
+* :func:`machine_info`: platform, CPU count, library versions and git commit for the JSON records;
+* :func:`make_integrator`: the structure of one fidelity ("nonlinear", "modal", "mean-axes",
+  "rigid") for :class:`flexgym.aeroelastic.coupled.CoupledSimulation`;
+* :func:`roll_start`: the trimmed HALE and the paper's banked start (Sec. IV.B.2).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from flexgym.aeroelastic.trim import TrimResult, perturbed_equilibrium, trim_hale  # noqa: E402
+from flexgym.aircraft.hale import SEMI_SPAN, HaleAircraft, build_hale  # noqa: E402
+from flexgym.structure import BeamState  # noqa: E402
+
+RESULTS = ROOT / "validation" / "results"
+FIGURES = ROOT / "docs" / "figures"
+
+FIDELITIES = ("nonlinear", "modal", "mean-axes", "rigid")
+N_MODES = 20  # elastic modes of the modal and mean-axes models
+#: σ whose trimmed shape the rigid aircraft keeps (σ → ∞: the undeformed shape, to 1e-4 B)
+RIGID_SIGMA = 5000.0
+
+
+def machine_info() -> dict:
+    """Where and with what a result was produced."""
+
+    def git(*cmd: str) -> str:
+        try:
+            return subprocess.run(
+                ["git", *cmd], cwd=ROOT, capture_output=True, text=True, check=True
+            ).stdout.rstrip()
+        except (OSError, subprocess.CalledProcessError):
+            return "unknown"
+
+    import numba
+    import scipy
+
+    try:
+        load = os.getloadavg()
+    except OSError:
+        load = (float("nan"),) * 3
+    return {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "load_average_1_5_15min": [round(x, 2) for x in load],
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "numba": numba.__version__,
+        "git_commit": git("rev-parse", "HEAD").strip(),
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+
+def make_integrator(aircraft: HaleAircraft, trim: TrimResult, fidelity: str, dt: float):
+    """Structure integrator of one fidelity; ``None`` selects the nonlinear beam (the default)."""
+    from flexgym.structure.modal import ModalIntegrator, ModalModel
+
+    if fidelity == "nonlinear":
+        return None
+    if fidelity not in FIDELITIES:
+        raise ValueError(f"unknown fidelity {fidelity!r}; choose from {FIDELITIES}")
+    n_el = 0 if fidelity == "rigid" else N_MODES
+    mm = ModalModel.build(aircraft.model, n_elastic=n_el, equilibrium=trim.state)
+    return ModalIntegrator(mm, dt, fidelity="mean-axes" if fidelity == "mean-axes" else "modal")
+
+
+@dataclass
+class RollStart:
+    """Trimmed aircraft and its banked initial state."""
+
+    aircraft: HaleAircraft
+    trim: TrimResult
+    initial: BeamState
+    roll: float  # rad
+    trim_wall_s: float
+
+
+def roll_start(
+    sigma: float, pdih: float, roll_deg: float = 10.0, n_elements: int = 16
+) -> RollStart:
+    """Build and trim the HALE, then re-solve its static shape banked by ``roll_deg``."""
+    ac = build_hale(sigma, pdih, n_elements)
+    t0 = time.perf_counter()
+    tr = trim_hale(ac)
+    wall = time.perf_counter() - t0
+    roll = np.deg2rad(roll_deg)
+    st0 = perturbed_equilibrium(ac, tr, roll) if roll else tr.state
+    return RollStart(ac, tr, st0, roll, wall)
+
+
+def tip_over_span(value: np.ndarray) -> np.ndarray:
+    """Tip deflection as a fraction of the semi-span B."""
+    return np.asarray(value) / SEMI_SPAN
