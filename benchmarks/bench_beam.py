@@ -13,17 +13,12 @@ fuselage/empennage lumped at the clamped root node).
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
-import os
-import platform
-import subprocess
+import sys
 import time
 from pathlib import Path
 
-import numba
 import numpy as np
-import scipy
 import scipy.sparse.linalg as spla
 
 from flexgym.structure import (
@@ -35,6 +30,9 @@ from flexgym.structure import (
     solve_static,
 )
 from flexgym.structure.assembly import Assembler
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import best_time, machine_info  # noqa: E402
 
 GRAVITY = np.array([0.0, 0.0, 9.81])
 RESULTS = Path(__file__).parent / "results" / "beam.json"
@@ -65,17 +63,6 @@ def hale_structure(sigma: float = 1.0, pdih: float = 0.25):
         return stand_in_wing(32, sigma), "stand-in wing 2 x 16 el (hale module absent)"
     model = build_hale_structure(sigma=sigma, pdih=pdih).model
     return model, f"flexgym.aircraft.hale.build_hale_structure(sigma, pdih={pdih})"
-
-
-def best_time(fn, n: int) -> float:
-    """Best-of-n wall time (after a warm-up): robust to other processes on a shared machine."""
-    fn()
-    ts = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.min(ts))
 
 
 def deformed_state(model, seed: int = 0) -> BeamState:
@@ -140,33 +127,6 @@ def static_gravity(model, n: int = 7) -> dict:
         "static_ms": 1e3 * t,
         "newton_iterations": int(res.report.total_iterations),
         "tip_deflection_m": float(res.state.pos[tip, 2] - model.nodes0[tip, 2]),
-    }
-
-
-def machine_info() -> dict:
-    cpu = platform.processor()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    try:
-        commit = subprocess.check_output(["git", "rev-parse", "HEAD"], text=True).strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
-    return {
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "cpu": cpu,
-        "cpu_count": os.cpu_count(),
-        "numpy": np.__version__,
-        "numba": numba.__version__,
-        "scipy": scipy.__version__,
-        "git_commit": commit,
-        "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from machine import machine_info  # noqa: E402
+from common import machine_info  # noqa: E402
 
 from flexgym.aircraft.fmb import build_fmb, fmb_loads  # noqa: E402
 from flexgym.structure import BeamState, NewmarkIntegrator  # noqa: E402

@@ -189,6 +189,17 @@ def _pulse(t):
     return t / 2.5 if t <= 2.5 else ((5 - t) / 2.5 if t <= 5 else 0.0)
 
 
+def _pulse_loads(model, tip):
+    def loads(t, st):
+        ld = NodalLoads(model.n_nodes)
+        f = 80 * _pulse(t)
+        ld.dead_force[tip] = [0, 0, f / 10]
+        ld.dead_moment[tip] = [0, f, f / 2]
+        return ld
+
+    return loads
+
+
 def _conservation_drift(model, loads, dt, conserve, t_end=10.0):
     integ = NewmarkIntegrator(model, dt, loads=loads, free_flying=True, alpha=0.0,
                               conserve_momentum=conserve)  # fmt: skip
@@ -213,13 +224,7 @@ def test_free_flight_conserves_momentum_to_round_off(record):
     # any Δt; energy (α = 0) is bounded and its drift falls as O(Δt²) (ratio > 3 per halving)
     model, tip = flying_frame()
 
-    def loads(t, st):
-        ld = NodalLoads(model.n_nodes)
-        f = 80 * _pulse(t)
-        ld.dead_force[tip] = [0, 0, f / 10]
-        ld.dead_moment[tip] = [0, f, f / 2]
-        return ld
-
+    loads = _pulse_loads(model, tip)
     energy = []
     for dt in (0.1, 0.05):
         lin, ang, en, m0 = _conservation_drift(model, loads, dt, conserve=True)
@@ -237,13 +242,7 @@ def test_plain_newmark_momentum_drift_is_second_order():
     # the paper's plain Newmark on Eq. (3): drift O(Δt²) (halving Δt cuts it > 3x)
     model, tip = flying_frame()
 
-    def loads(t, st):
-        ld = NodalLoads(model.n_nodes)
-        f = 80 * _pulse(t)
-        ld.dead_force[tip] = [0, 0, f / 10]
-        ld.dead_moment[tip] = [0, f, f / 2]
-        return ld
-
+    loads = _pulse_loads(model, tip)
     d = [_conservation_drift(model, loads, dt, conserve=False)[:3] for dt in (0.1, 0.05)]
     assert np.all(np.array(d[0]) / np.array(d[1]) > 3.0), d
 

@@ -1,4 +1,4 @@
-"""Machine, library versions and commit, recorded with every benchmark result."""
+"""Shared by the benchmark scripts: machine facts for every result, and a robust timer."""
 
 from __future__ import annotations
 
@@ -6,6 +6,8 @@ import datetime
 import os
 import platform
 import subprocess
+import time
+from collections.abc import Callable
 
 import numba
 import numpy as np
@@ -40,3 +42,14 @@ def machine_info() -> dict:
         "git_dirty": bool(dirty.strip()),
         "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
+
+
+def best_time(fn: Callable[[], object], n: int) -> float:
+    """Best-of-n wall time (after a warm-up): robust to other processes on a shared machine."""
+    fn()
+    ts = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return float(np.min(ts))
