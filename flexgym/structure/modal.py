@@ -86,11 +86,20 @@ class ModalModel:
     def n_modes(self) -> int:
         return self.phi.shape[1]
 
-    def nodal_state(self, y: np.ndarray, u: np.ndarray, a: np.ndarray, st: BeamState) -> None:
-        """Fill st.pos/rot (η̄ + Φ_S y) and their rates from modal coordinates (in place)."""
+    def nodal_state(
+        self, y: np.ndarray, u: np.ndarray, a: np.ndarray, st: BeamState, frame_drift: bool = False
+    ) -> None:
+        """Fill st.pos/rot (η̄ + Φ_S y) and their rates from modal coordinates (in place).
+
+        With ``frame_drift`` (mean axes) the elastic modes' frame motion Φ_R,el y, which the
+        mean-axes frame does not follow, is added to every node as the small rigid displacement
+        t + θ × R̄ (rotation θ), so that each mode moves the structure as the free-free mode it is.
+        """
         m = self.model
         fn = m.free_nodes
         ns = m.n_struct
+        ne = self.n_elastic
+        base_pos = self.equilibrium.pos
         for vec, (f1, f2), base in (
             (y, ("pos", "rot"), True),
             (u, ("vel", "rotvel"), False),
@@ -99,13 +108,16 @@ class ModalModel:
             d = (self.phi[:ns] @ vec).reshape(-1, 6)
             a1, a2 = getattr(st, f1), getattr(st, f2)
             if base:
-                a1[:], a2[:] = self.equilibrium.pos, self.equilibrium.rot
-                a1[fn] += d[:, :3]
-                a2[fn] += d[:, 3:]
+                a1[:], a2[:] = base_pos, self.equilibrium.rot
             else:
                 a1[:] = 0.0
                 a2[:] = 0.0
-                a1[fn], a2[fn] = d[:, :3], d[:, 3:]
+            a1[fn] += d[:, :3]
+            a2[fn] += d[:, 3:]
+            if frame_drift:
+                nu = self.phi[ns:, :ne] @ vec[:ne]
+                a1 += nu[:3] + np.cross(nu[3:], base_pos)
+                a2 += nu[3:]
 
     def project(self, nodal: np.ndarray) -> np.ndarray:
         """Mass-orthogonal projection of an (n_dof,) nodal vector on the modes."""
@@ -169,7 +181,12 @@ class _FrameOnly:
 
 
 class ModalIntegrator:
-    """Newmark-β time marching of the modal (``"modal"``) or mean-axes (``"mean-axes"``) model."""
+    """Newmark-β time marching of the modal (``"modal"``) or mean-axes (``"mean-axes"``) model.
+
+    Mean axes: the elastic displacement is Φ_S p relative to A, as in the paper (this reproduces
+    its FMB error levels, Fig. 6); ``frame_drift=True`` instead measures it from the mean axes,
+    adding each free-free mode's rigid part to the geometry (ModalModel.nodal_state).
+    """
 
     def __init__(
         self,
@@ -181,6 +198,7 @@ class ModalIntegrator:
         alpha: float = 0.01,
         tol: float = 1e-10,
         max_iterations: int = 30,
+        frame_drift: bool = False,
     ) -> None:
         if fidelity not in FIDELITIES:
             raise BeamInputError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
@@ -191,6 +209,8 @@ class ModalIntegrator:
         self.loads = loads
         self.gravity_g = np.zeros(3) if gravity is None else np.asarray(gravity, float)
         self.fidelity = fidelity
+        # mean axes only: add the elastic modes' frame motion to the geometry (see nodal_state)
+        self.frame_drift = bool(frame_drift) and fidelity == "mean-axes"
         self.gamma, self.beta_n = 0.5 + alpha, 0.25 * (1.0 + alpha) ** 2
         self.tol, self.max_iterations = tol, max_iterations
         self.forces = ExternalForces(modal.model)
@@ -238,7 +258,7 @@ class ModalIntegrator:
         )  # fmt: skip
 
     def _sync(self, st: BeamState) -> None:
-        self.modal.nodal_state(self.y, self.u, self.a, st)
+        self.modal.nodal_state(self.y, self.u, self.a, st, self.frame_drift)
         st.beta = self.phi_r @ self.u
 
     # ---- interface shared with NewmarkIntegrator -------------------------------------------
