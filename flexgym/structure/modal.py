@@ -28,7 +28,7 @@ from flexgym.structure.dynamic import advance_frame, run_steps
 from flexgym.structure.errors import BeamInputError, ConvergenceError
 from flexgym.structure.free_modes import free_free_modes
 from flexgym.structure.loads import LoadSpec, NodalLoads, evaluate_loads
-from flexgym.structure.modal_kernels import modal_residual_jacobian
+from flexgym.structure.modal_kernels import modal_newmark_solve, modal_residual_jacobian
 from flexgym.structure.model import BeamModel
 from flexgym.structure.perturbation import ModalTensors, PerturbedMatrices, modal_tensors
 from flexgym.structure.state import BeamState
@@ -301,6 +301,21 @@ class ModalIntegrator:
         state_loads = self.loads is not None or bool(np.any(self.gravity_g))
         st = old.copy() if state_loads else _FrameOnly(old)
         st.time = old.time + h
+        if not state_loads:  # fixed (zero) generalized forces: the whole Newton loop compiled
+            kg = self.k_gyr if self.k_gyr is not None else self._no_gyr
+            y, u, a, it = modal_newmark_solve(
+                self.mass, self.c, self.k_stif, kg, self.phi_r, self.f0,
+                np.zeros_like(y), y, u, a, c1, c2, self.k_gyr is not None, self.tol,
+                self.max_iterations,
+            )  # fmt: skip
+            if it < 0:
+                raise ConvergenceError(f"modal Newmark step did not converge at t = {st.time:.6g}")
+            self.y, self.u, self.a = y, u, a
+            st.beta = self.phi_r @ u
+            advance_frame(old, st, h)
+            self._state, self._frame = None, st
+            self.last_iterations = it
+            return
         for it in range(1, self.max_iterations + 1):
             self.y, self.u, self.a = y, u, a
             st.beta = self.phi_r @ u

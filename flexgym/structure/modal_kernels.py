@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def modal_residual_jacobian(mass, c, k_stif, k_gyr, phi_r, f0, q, y, u, a, c0, c1, c2, gyr):
     """Residual (m,) and iteration matrix (m, m); ``gyr`` False skips k^gyr (mean axes)."""
     m = y.shape[0]
@@ -42,3 +42,26 @@ def modal_residual_jacobian(mass, c, k_stif, k_gyr, phi_r, f0, q, y, u, a, c0, c
     res = mass @ a + cm @ u + km @ y + f0 - q
     jac = c0 * km + c1 * (cm + (cu + ky) @ phi_r) + c2 * mass
     return res, jac, beta
+
+
+@njit(cache=True, fastmath=True)
+def modal_newmark_solve(mass, c, k_stif, k_gyr, phi_r, f0, q, y, u, a, c1, c2, gyr, tol, max_it):
+    """Newton loop of one Newmark step for generalized forces ``q`` fixed over the step.
+
+    ``y, u, a`` are the predictor; returns the converged (y, u, a) and the iteration count
+    (−1 if not converged). Keeps the whole loop compiled: the step costs tens of µs.
+    """
+    scale = 1.0 + np.abs(y).max()
+    for it in range(1, max_it + 1):
+        res, jac, _ = modal_residual_jacobian(
+            mass, c, k_stif, k_gyr, phi_r, f0, q, y, u, a, 1.0, c1, c2, gyr
+        )
+        if not np.all(np.isfinite(res)):
+            return y, u, a, -1
+        dx = np.linalg.solve(jac, -res)
+        y = y + dx
+        u = u + c1 * dx
+        a = a + c2 * dx
+        if np.abs(dx).max() <= tol * scale:
+            return y, u, a, it
+    return y, u, a, -1
