@@ -160,3 +160,19 @@ def test_save_and_reload(tmp_path, fmb12):
     other, _ = build_fmb(50.0, 18)
     with pytest.raises(ValueError, match="different structure"):
         ModalModel.load(path, other)
+
+
+def test_compiled_load_free_step_matches_general_path(fmb12):
+    # the compiled Newton loop (no loads) and the general path (a load callable returning zero
+    # loads) solve the same equations: states agree to round-off after 50 spinning steps
+    model, _, mm = fmb12
+    st0 = BeamState.undeformed(model.nodes0)
+    st0.beta = np.array([5.0, 0.0, -1.0, 0.2, 0.1, -0.3])
+    out = []
+    for loads in (None, lambda t, st: NodalLoads(model.n_nodes)):
+        integ = ModalIntegrator(mm, 0.1, loads=loads)
+        integ.initialize(st0)
+        integ.run(50)
+        out.append((integ.y.copy(), integ.state.quat.copy(), integ.state.position_g.copy()))
+    for a, b in zip(*out):
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-12)

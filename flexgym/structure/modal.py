@@ -233,6 +233,7 @@ class ModalIntegrator:
             self.k_gyr = None
         self.f0 = t.f0
         self._no_gyr = np.zeros((m, m, 6, 6))
+        self._zero_q = np.zeros(m)
         self.y = np.zeros(m)
         self.u = np.zeros(m)
         self.a = np.zeros(m)
@@ -291,23 +292,19 @@ class ModalIntegrator:
         """Advance by Δt; the nodal state is then available as :attr:`state` (rebuilt lazily)."""
         h, gam, bn = self.dt, self.gamma, self.beta_n
         old = self.state if self._state is not None else self._frame
-        y = self.y + h * self.u + (0.5 - bn) * h * h * self.a
-        u = self.u + (1.0 - gam) * h * self.a
-        a = np.zeros_like(self.a)
         c1, c2 = gam / (bn * h), 1.0 / (bn * h * h)
-        scale = 1.0 + np.abs(y).max()
         # loads that may depend on the nodal state need it at every iterate; otherwise only the
         # frame (quaternion, position) is advanced, and the nodal state is rebuilt on demand
-        state_loads = self.loads is not None or bool(np.any(self.gravity_g))
-        st = old.copy() if state_loads else _FrameOnly(old)
-        st.time = old.time + h
+        state_loads = self.loads is not None or self.gravity_g.any()
         if not state_loads:  # fixed (zero) generalized forces: the whole Newton loop compiled
             kg = self.k_gyr if self.k_gyr is not None else self._no_gyr
             y, u, a, it = modal_newmark_solve(
-                self.mass, self.c, self.k_stif, kg, self.phi_r, self.f0,
-                np.zeros_like(y), y, u, a, c1, c2, self.k_gyr is not None, self.tol,
+                self.mass, self.c, self.k_stif, kg, self.phi_r, self.f0, self._zero_q,
+                self.y, self.u, self.a, h, gam, bn, self.k_gyr is not None, self.tol,
                 self.max_iterations,
             )  # fmt: skip
+            st = _FrameOnly(old)
+            st.time = old.time + h
             if it < 0:
                 raise ConvergenceError(f"modal Newmark step did not converge at t = {st.time:.6g}")
             self.y, self.u, self.a = y, u, a
@@ -316,6 +313,12 @@ class ModalIntegrator:
             self._state, self._frame = None, st
             self.last_iterations = it
             return
+        y = self.y + h * self.u + (0.5 - bn) * h * h * self.a
+        u = self.u + (1.0 - gam) * h * self.a
+        a = np.zeros_like(self.a)
+        scale = 1.0 + np.abs(y).max()
+        st = old.copy()
+        st.time = old.time + h
         for it in range(1, self.max_iterations + 1):
             self.y, self.u, self.a = y, u, a
             st.beta = self.phi_r @ u

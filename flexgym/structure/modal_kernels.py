@@ -14,43 +14,64 @@ from numba import njit
 
 @njit(cache=True, fastmath=True)
 def modal_residual_jacobian(mass, c, k_stif, k_gyr, phi_r, f0, q, y, u, a, c0, c1, c2, gyr):
-    """Residual (m,) and iteration matrix (m, m); ``gyr`` False skips k^gyr (mean axes)."""
+    """Residual (m,) and iteration matrix (m, m); ``gyr`` False skips k^gyr (mean axes).
+
+    Only the columns l of K with a structural part contribute: the rigid modes' columns of
+    K(β) are exactly zero (nothing depends on ν), so the k^gyr loops skip them.
+    """
     m = y.shape[0]
-    beta = phi_r @ u
-    cm = np.zeros((m, m))
-    cu = np.zeros((m, 6))  # c_ilr u_l
+    beta = np.zeros(6)
+    for r in range(6):
+        acc = 0.0
+        for j in range(m):
+            acc += phi_r[r, j] * u[j]
+        beta[r] = acc
+    res = f0 - q
+    jac = np.empty((m, m))
+    g = np.zeros((m, 6))  # ∂(C u + K y)/∂β: c_ilr u_l + 2 k_ilrs β_s y_l
+    t = np.zeros(6)
     for i in range(m):
+        ri = 0.0
         for l in range(m):
+            cil = 0.0
+            for r in range(6):
+                cil += c[i, l, r] * beta[r]
+                g[i, r] += c[i, l, r] * u[l]
+            kil = k_stif[i, l]
+            if gyr and k_stif[l, l] != 0.0:  # elastic column (rigid ones: ω² = 0)
+                for r in range(6):
+                    acc = 0.0
+                    for s_ in range(6):
+                        acc += k_gyr[i, l, r, s_] * beta[s_]
+                    t[r] = acc
+                for r in range(6):
+                    kil += t[r] * beta[r]
+                    g[i, r] += 2.0 * t[r] * y[l]
+            ri += mass[i, l] * a[l] + cil * u[l] + kil * y[l]
+            jac[i, l] = c0 * kil + c1 * cil + c2 * mass[i, l]
+        res[i] += ri
+    for i in range(m):
+        for j in range(m):
             acc = 0.0
             for r in range(6):
-                acc += c[i, l, r] * beta[r]
-                cu[i, r] += c[i, l, r] * u[l]
-            cm[i, l] = acc
-    km = k_stif.copy()
-    ky = np.zeros((m, 6))  # 2 k_ilrs β_s y_l
-    if gyr:
-        for i in range(m):
-            for l in range(m):
-                kk = 0.0
-                for r in range(6):
-                    t = 0.0
-                    for s in range(6):
-                        t += k_gyr[i, l, r, s] * beta[s]
-                    kk += t * beta[r]
-                    ky[i, r] += 2.0 * t * y[l]
-                km[i, l] += kk
-    res = mass @ a + cm @ u + km @ y + f0 - q
-    jac = c0 * km + c1 * (cm + (cu + ky) @ phi_r) + c2 * mass
+                acc += g[i, r] * phi_r[r, j]
+            jac[i, j] += c1 * acc
     return res, jac, beta
 
 
 @njit(cache=True, fastmath=True)
-def modal_newmark_solve(mass, c, k_stif, k_gyr, phi_r, f0, q, y, u, a, c1, c2, gyr, tol, max_it):
-    """Newton loop of one Newmark step for generalized forces ``q`` fixed over the step.
-
-    ``y, u, a`` are the predictor; returns the converged (y, u, a) and the iteration count
-    (−1 if not converged). Keeps the whole loop compiled: the step costs tens of µs.
+def modal_newmark_solve(
+    mass, c, k_stif, k_gyr, phi_r, f0, q, y0, u0, a0, h, gam, bn, gyr, tol, max_it
+):
+    """One Newmark step (predictor q̈ = 0, then Newton) for generalized forces ``q`` fixed over
+    the step, from (y0, u0, a0) at t_n; returns (y, u, a) at t_{n+1} and the iteration count
+    (−1 if not converged). The whole step is compiled: it costs tens of µs.
     """
+    c1 = gam / (bn * h)
+    c2 = 1.0 / (bn * h * h)
+    y = y0 + h * u0 + (0.5 - bn) * h * h * a0
+    u = u0 + (1.0 - gam) * h * a0
+    a = np.zeros_like(a0)
     scale = 1.0 + np.abs(y).max()
     for it in range(1, max_it + 1):
         res, jac, _ = modal_residual_jacobian(
