@@ -27,12 +27,16 @@ from flexgym.structure.modal import ModalIntegrator, ModalModel  # noqa: E402
 OUT = Path(__file__).resolve().parent / "results" / "modal.json"
 
 
-def step_time(integ, n: int) -> float:
+def step_time(integ, n: int, batches: int = 5) -> float:
+    """Best over ``batches`` of the mean step time of n steps (robust to a shared machine)."""
     integ.step()  # warm-up (compilation)
-    t0 = time.perf_counter()
-    for _ in range(n):
-        integ.step()
-    return (time.perf_counter() - t0) / n
+    best = np.inf
+    for _ in range(batches):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            integ.step()
+        best = min(best, (time.perf_counter() - t0) / n)
+    return best
 
 
 def main() -> None:
@@ -46,10 +50,10 @@ def main() -> None:
     for fid in ("modal", "mean-axes"):
         integ = ModalIntegrator(mm, 0.1, fidelity=fid)
         integ.initialize(st0)
-        res[f"{fid}_step_us_no_loads"] = 1e6 * step_time(integ, 2000)
+        res[f"{fid}_step_us_no_loads"] = 1e6 * step_time(integ, 500)
         integ = ModalIntegrator(mm, 0.1, loads=fmb_loads(model, info, 1.0), fidelity=fid)
         integ.initialize(BeamState.undeformed(model.nodes0))
-        res[f"{fid}_step_us_fmb_loads"] = 1e6 * step_time(integ, 300)
+        res[f"{fid}_step_us_fmb_loads"] = 1e6 * step_time(integ, 60)
     loads = fmb_loads(model, info, 1.0)
     walls = {}
     for fid in ("nonlinear", "modal", "mean-axes"):
