@@ -67,8 +67,9 @@ def test_stiff_patil_wing_reduces_to_rigid_uvlm():
     u = -25.0 * np.array([np.cos(0.05), 0.0, np.sin(0.05)])
     res = solve_static_aeroelastic(w.model, amap, UVLM(amap.surfaces, 0.0899), u)
     rigid = UVLM(amap.surfaces, 0.0899).solve_steady(
-        amap.vertices(BeamState.undeformed(w.model.nodes0)), lambda p, t: np.broadcast_to(u, p.shape)
-    )  # fmt: skip
+        amap.vertices(BeamState.undeformed(w.model.nodes0)),
+        lambda p, t: np.broadcast_to(u, p.shape),
+    )
     f0 = rigid.total_force
     assert np.abs(res.aero.total_force - f0).max() < 1e-3 * np.linalg.norm(f0)
 
@@ -81,8 +82,9 @@ def test_flexible_patil_wing_washes_in(record):
     u = -25.0 * np.array([np.cos(np.deg2rad(2)), 0.0, np.sin(np.deg2rad(2))])
     res = solve_static_aeroelastic(w.model, amap, UVLM(amap.surfaces, 0.0899), u)
     rigid = UVLM(amap.surfaces, 0.0899).solve_steady(
-        amap.vertices(BeamState.undeformed(w.model.nodes0)), lambda p, t: np.broadcast_to(u, p.shape)
-    )  # fmt: skip
+        amap.vertices(BeamState.undeformed(w.model.nodes0)),
+        lambda p, t: np.broadcast_to(u, p.shape),
+    )
     lift, lift_rigid = -res.aero.total_force[2], -rigid.total_force[2]
     assert 1.2 * lift_rigid < lift < 1.8 * lift_rigid
     assert -res.state.pos[w.nodes[-1], 2] > 2.0
@@ -125,3 +127,27 @@ def test_trimmed_flight_stays_trimmed(hale_trim):
     assert abs(o.airspeed - 30.0) < 1e-3
     assert np.allclose(o.tip_deflection, o0.tip_deflection, atol=1e-3)
     assert abs(o.position_g[2]) < 1e-2
+
+
+def test_vertical_gust_raises_lift_and_bends_the_wing(hale_trim):
+    # a 1-cos upward gust (G is z-down: direction −z_G) of 1.5 m/s (5% of V), H = 10 m, met 3 m
+    # ahead of the nose: the lift (−F_z in A) rises during the encounter and the tips bend up;
+    # in still air the same run stays at the trim loads (checked above)
+    from flexgym.aero.gusts import OneMinusCosineGust
+
+    ac, tr = hale_trim
+    gust = OneMinusCosineGust(1.5, 10.0, direction=(0.0, 0.0, -1.0), front_position=(3.0, 0, 0))
+    sim = CoupledSimulation(ac, tr, gust=gust.velocity)
+    o0 = sim.reset()
+    lift = [-o0.aero_force_a[2]]
+    tips = [o0.tip_deflection[0]]
+    alpha = [o0.alpha]
+    for _ in range(16):  # 0.8 s: 24 m flown, the gust peak (s = H) has reached the wing
+        o = sim.step()
+        lift.append(-o.aero_force_a[2])
+        tips.append(o.tip_deflection[0])
+        alpha.append(o.alpha)
+    assert max(lift) > 1.05 * lift[0]
+    assert max(tips) > tips[0] + 1e-3
+    assert max(alpha) > alpha[0] + 0.01  # the upwash raises the incidence (then the light
+    # aircraft heaves up and sheds it)
