@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from flexgym.provenance import best_time, machine_info  # noqa: E402
 from flexgym.structure import (
     BeamState,
     NewmarkIntegrator,
@@ -30,9 +30,6 @@ from flexgym.structure import (
     solve_static,
 )
 from flexgym.structure.assembly import Assembler
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import best_time, machine_info  # noqa: E402
 
 GRAVITY = np.array([0.0, 0.0, 9.81])
 RESULTS = Path(__file__).parent / "results" / "beam.json"

@@ -11,16 +11,13 @@ Run: ``python benchmarks/bench_modal.py``.
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine_info  # noqa: E402
-
 from flexgym.aircraft.fmb import build_fmb, fmb_loads  # noqa: E402
+from flexgym.provenance import machine_info  # noqa: E402
 from flexgym.structure import BeamState, NewmarkIntegrator  # noqa: E402
 from flexgym.structure.modal import ModalIntegrator, ModalModel  # noqa: E402
 

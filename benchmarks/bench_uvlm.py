@@ -6,11 +6,7 @@ Run:  python benchmarks/bench_uvlm.py
 
 from __future__ import annotations
 
-import datetime
 import json
-import os
-import platform
-import subprocess
 import time
 from pathlib import Path
 
@@ -19,6 +15,7 @@ import numpy as np
 
 from flexgym.aero import UVLM, Surface, straight_stations
 from flexgym.aero.biot_savart import velocity_soa
+from flexgym.provenance import best_time, machine_info
 
 V, RHO = 30.0, 0.0899
 ALPHA = np.radians(4.0)
@@ -45,14 +42,7 @@ def hale_lattice(M: int = 4, n_wing: int = 36, n_tail: int = 10, n_fin: int = 5)
 
 
 def best(fn, n: int = 7) -> float:
-    """Median wall time of fn() over n runs (after one warm-up)."""
-    fn()
-    ts = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
+    return best_time(fn, n)
 
 
 def kernel_throughput() -> dict:
@@ -114,22 +104,8 @@ def main() -> None:
         r["M"] = M
         scaling_panels.append(r)
     scaling_wake = [step_time(surfs, X, dt_small, n, False) for n in (10, 20, 40, 80, 160, 320)]
-    commit = subprocess.run(
-        ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=False
-    ).stdout.strip()
     out = {
-        "machine": {
-            "platform": platform.platform(),
-            "processor": platform.processor(),
-            "cpu_count": os.cpu_count(),
-            "load_average_1_5_15min": list(os.getloadavg()),  # > cpu_count: timings contended
-            "numba_threads": numba.get_num_threads(),
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "numba": numba.__version__,
-            "git_commit": commit,
-            "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(),
-        },
+        "machine": {**machine_info(), "numba_threads": numba.get_num_threads()},
         "biot_savart_segment_evals_per_s": kernel_throughput(),
         "hale": {
             "bound_panels": n_panels,

@@ -28,9 +28,6 @@ import argparse
 import csv
 import functools
 import json
-import os
-import platform
-import subprocess
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -40,6 +37,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from flexgym import provenance  # noqa: E402
 from flexgym.aircraft import fmb  # noqa: E402
 from flexgym.aircraft.fmb import FMBHistory  # noqa: E402
 
@@ -145,28 +143,7 @@ def summarize(h: FMBHistory, p_r: float) -> dict:
 
 
 def machine_info() -> dict:
-    def git(*cmd: str) -> str:
-        try:
-            return subprocess.run(
-                ["git", *cmd], cwd=ROOT, capture_output=True, text=True, check=True
-            ).stdout.rstrip()
-        except (OSError, subprocess.CalledProcessError):
-            return "unknown"
-
-    import numba
-    import scipy
-
-    return {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "numba": numba.__version__,
-        "git_commit": git("rev-parse", "HEAD").strip(),
-        "git_dirty_files": [ln[3:] for ln in git("status", "--porcelain").splitlines()],
-    }
+    return provenance.machine_info(ROOT)
 
 
 # ---- figures ----------------------------------------------------------------------------------

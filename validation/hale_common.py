@@ -8,9 +8,6 @@
 
 from __future__ import annotations
 
-import os
-import platform
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -22,6 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from flexgym import provenance  # noqa: E402
 from flexgym.aeroelastic.trim import TrimResult, perturbed_equilibrium, trim_hale  # noqa: E402
 from flexgym.aircraft.hale import SEMI_SPAN, HaleAircraft, build_hale  # noqa: E402
 from flexgym.structure import BeamState  # noqa: E402
@@ -36,35 +34,8 @@ RIGID_SIGMA = 5000.0
 
 
 def machine_info() -> dict:
-    """Where and with what a result was produced."""
-
-    def git(*cmd: str) -> str:
-        try:
-            return subprocess.run(
-                ["git", *cmd], cwd=ROOT, capture_output=True, text=True, check=True
-            ).stdout.rstrip()
-        except (OSError, subprocess.CalledProcessError):
-            return "unknown"
-
-    import numba
-    import scipy
-
-    try:
-        load = os.getloadavg()
-    except OSError:
-        load = (float("nan"),) * 3
-    return {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "load_average_1_5_15min": [round(x, 2) for x in load],
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "numba": numba.__version__,
-        "git_commit": git("rev-parse", "HEAD").strip(),
-        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-    }
+    """Where and with what a result was produced (see flexgym.provenance)."""
+    return provenance.machine_info(ROOT)
 
 
 def make_integrator(aircraft: HaleAircraft, trim: TrimResult, fidelity: str, dt: float):

@@ -1,4 +1,7 @@
-"""Shared by the benchmark scripts: machine facts for every result, and a robust timer."""
+"""Where and with what a result was produced: machine, library versions, commit.
+
+Every benchmark and validation script stores this next to its numbers.
+"""
 
 from __future__ import annotations
 
@@ -8,13 +11,14 @@ import platform
 import subprocess
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numba
 import numpy as np
 import scipy
 
 
-def machine_info() -> dict:
+def machine_info(repo: str | Path | None = None) -> dict:
     cpu = platform.processor()
     try:
         with open("/proc/cpuinfo") as f:
@@ -24,11 +28,14 @@ def machine_info() -> dict:
                     break
     except OSError:
         pass
-    try:
-        commit = subprocess.check_output(["git", "rev-parse", "HEAD"], text=True).strip()
-        dirty = subprocess.check_output(["git", "status", "--porcelain", "-uno"], text=True)
-    except (OSError, subprocess.CalledProcessError):
-        commit, dirty = "unknown", ""
+
+    def git(*cmd: str) -> str:
+        try:
+            return subprocess.run(["git", *cmd], cwd=repo, capture_output=True, text=True,
+                                  check=True).stdout.strip()  # fmt: skip
+        except (OSError, subprocess.CalledProcessError):
+            return "unknown"
+
     return {
         "platform": platform.platform(),
         "python": platform.python_version(),
@@ -38,8 +45,8 @@ def machine_info() -> dict:
         "numpy": np.__version__,
         "numba": numba.__version__,
         "scipy": scipy.__version__,
-        "git_commit": commit,
-        "git_dirty": bool(dirty.strip()),
+        "git_commit": git("rev-parse", "HEAD"),
+        "git_dirty_files": [ln[3:] for ln in git("status", "--porcelain", "-uno").splitlines()],
         "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
 
