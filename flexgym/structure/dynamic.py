@@ -213,7 +213,28 @@ class NewmarkIntegrator:
 
     # ---- one step -----------------------------------------------------------------------------
     def step(self) -> BeamState:
-        """Advance the state by Δt (raises :class:`ConvergenceError` on failure)."""
+        """Advance the state by Δt (raises :class:`ConvergenceError` on failure).
+
+        A step whose Newton iteration fails is retried as two half steps (recursively, down to
+        Δt/8): Newton's basin shrinks with Δt on very stiff members, and two Newmark half steps
+        are as valid an integration of the same interval.
+        """
+        return self._step_split(self.dt, 0)
+
+    def _step_split(self, dt: float, depth: int) -> BeamState:
+        saved = self.dt
+        try:
+            self.dt = dt
+            return self._step_once()
+        except ConvergenceError:
+            if depth >= 3:
+                raise
+        finally:
+            self.dt = saved
+        self._step_split(0.5 * dt, depth + 1)
+        return self._step_split(0.5 * dt, depth + 1)
+
+    def _step_once(self) -> BeamState:
         m = self.model
         h, gam, bn = self.dt, self.gamma, self.beta_n
         old = self.state
@@ -259,6 +280,11 @@ class NewmarkIntegrator:
                 raise ConvergenceError(
                     f"singular iteration matrix at t = {st.time:.6g}", st, r.copy(), history
                 ) from exc
+            # safeguard: cap a Newton step at 0.1 rad of nodal rotation (a full step from a poor
+            # iterate can leave Newton's basin on stiff members); the converged state is the same
+            dpsi = np.abs(dx[: m.n_struct].reshape(-1, 6)[:, 3:]).max(initial=0.0)
+            if dpsi > 0.1:
+                dx *= 0.1 / dpsi
             ds = dx[: m.n_struct]
             scatter(m, st, ds, ("pos", "rot"))
             scatter(m, st, c1 * ds, ("vel", "rotvel"))
