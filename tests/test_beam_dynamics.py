@@ -318,3 +318,30 @@ def test_bad_dynamic_input(bad):
         integ = NewmarkIntegrator(model, 0.1, loads=ld, free_flying=True)
         with pytest.raises(BeamInputError, match="not finite"):
             integ.initialize(BeamState.undeformed(model.nodes0))
+
+
+def test_failed_step_is_retried_as_half_steps(monkeypatch):
+    # a Newton failure at the full Δt falls back to two half steps that end at t + Δt and
+    # reproduce a run made with Δt/2 from the start
+    model, ids = wing(4)
+    loads = NodalLoads(model.n_nodes)
+    loads.dead_force[ids[-1]] = [0, 0, 0.01]
+    st0 = solve_static(model, loads).state
+    ref = NewmarkIntegrator(model, 0.05)
+    ref.initialize(st0)
+    ref.run(2)
+    integ = NewmarkIntegrator(model, 0.1)
+    integ.initialize(st0)
+    real = integ._step_once
+
+    def flaky():
+        if integ.dt > 0.075:
+            from flexgym.structure import ConvergenceError
+
+            raise ConvergenceError("forced")
+        return real()
+
+    monkeypatch.setattr(integ, "_step_once", flaky)
+    integ.step()
+    assert np.isclose(integ.state.time, 0.1) and integ.dt == 0.1
+    assert np.allclose(integ.state.pos, ref.state.pos, atol=1e-12)
