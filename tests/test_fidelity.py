@@ -1,0 +1,38 @@
+"""The fidelity factory: every structure model flies the same trimmed HALE; caches reload."""
+
+import time
+
+import numpy as np
+import pytest
+
+from flexgym.aeroelastic.fidelity import STRUCTURES, build_simulation
+
+
+def test_cached_trim_and_modes_reload(tmp_path):
+    t0 = time.perf_counter()
+    a = build_simulation("modal", sigma=10.0, n_elements_semispan=4, cache_dir=tmp_path)
+    cold = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    b = build_simulation("modal", sigma=10.0, n_elements_semispan=4, cache_dir=tmp_path)
+    warm = time.perf_counter() - t0
+    assert len(list(tmp_path.glob("trim_*.npz"))) == 1
+    assert len(list(tmp_path.glob("modes_*.npz"))) == 1
+    assert b.trim.alpha == a.trim.alpha and b.trim.thrust == a.trim.thrust
+    assert np.array_equal(b.integrator.modal.phi, a.integrator.modal.phi)
+    assert warm < cold  # no second trim
+
+
+@pytest.mark.parametrize("structure", STRUCTURES)
+def test_every_fidelity_holds_the_trim(structure, tmp_path_factory):
+    # Newton's first law for each fidelity: 0.5 s from the trim keeps the attitude (0.02 deg)
+    cache = tmp_path_factory.getbasetemp() / "fidelity_cache"
+    sim = build_simulation(structure, sigma=10.0, n_elements_semispan=4, cache_dir=cache)
+    o0 = sim.reset()
+    for _ in range(10):
+        o = sim.step()
+    assert np.allclose(o.euler, o0.euler, atol=np.deg2rad(0.02)), (structure, o.euler)
+
+
+def test_unknown_structure():
+    with pytest.raises(ValueError, match="structure must be one of"):
+        build_simulation("flexible")
