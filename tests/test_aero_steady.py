@@ -40,16 +40,28 @@ def test_rectangular_lift_slope_vs_tuck(AR, tuck, record):
     in docs/aero.md shows the remaining discretization error (VLM converges from above).
     """
     cla = _lift_slope(AR, 8, 40)
-    record(f"B1 rectangular plate AR={AR} (M=8, N=40): CL_alpha", cla, tuck, 0.02,
-           "Tuck (1993) fit", unit="/rad")
+    record(
+        f"B1 rectangular plate AR={AR} (M=8, N=40): CL_alpha",
+        cla,
+        tuck,
+        0.02,
+        "Tuck (1993) fit",
+        unit="/rad",
+    )
     assert abs(cla / tuck - 1.0) < 0.02, cla
 
 
 def test_two_dimensional_limit(record):
     """AR = 1e4 wing (SHARPy test_infinite_span analogue, B1): CL_alpha = 2 pi within 1 %."""
     cla = _lift_slope(1e4, 8, 8, span_spacing="uniform")
-    record("B1 2-D limit AR=1e4 (M=8, N=8): CL_alpha", cla, 2 * np.pi, 0.01,
-           "thin aerofoil 2 pi", unit="/rad")
+    record(
+        "B1 2-D limit AR=1e4 (M=8, N=8): CL_alpha",
+        cla,
+        2 * np.pi,
+        0.01,
+        "thin aerofoil 2 pi",
+        unit="/rad",
+    )
     assert abs(cla / (2 * np.pi) - 1.0) < 0.01, cla
 
 
@@ -71,10 +83,21 @@ def test_elliptic_wing_lifting_line(record):
     AR = b**2 / area
     CL, CD = _coefficients(res, area)
     cla_ref = 2 * np.pi * AR / (AR + 2)
-    record("B1 elliptic wing AR=25.5 (M=4, N=100): CL_alpha", CL / ALPHA, cla_ref, 0.02,
-           "lifting line 2 pi AR/(AR+2)", unit="/rad")
-    record("B1 elliptic wing AR=25.5 (M=4, N=100): CD_i", CD, CL**2 / (np.pi * AR), 0.02,
-           "lifting line CL^2/(pi AR), near-field KJ drag")
+    record(
+        "B1 elliptic wing AR=25.5 (M=4, N=100): CL_alpha",
+        CL / ALPHA,
+        cla_ref,
+        0.02,
+        "lifting line 2 pi AR/(AR+2)",
+        unit="/rad",
+    )
+    record(
+        "B1 elliptic wing AR=25.5 (M=4, N=100): CD_i",
+        CD,
+        CL**2 / (np.pi * AR),
+        0.02,
+        "lifting line CL^2/(pi AR), near-field KJ drag",
+    )
     assert abs(CL / ALPHA / cla_ref - 1) < 0.02, (CL / ALPHA, cla_ref)
     assert abs(CD / (CL**2 / (np.pi * AR)) - 1) < 0.02, (CD, CL**2 / (np.pi * AR))
 
@@ -100,8 +123,14 @@ def test_flap_effectiveness_thin_airfoil(record):
         res = solver.solve_steady([surf.vertices(R, C, delta)], u)
         cl.append(_coefficients(res, float(res.areas.sum()), alpha=0.0)[0])
     slope = (cl[1] - cl[0]) / (2 * d)
-    record("B1 flap E=25% AR=1e4 (M=16): dCL/d delta", slope, ref, 0.03,
-           "thin aerofoil 2(pi - th_h + sin th_h)", unit="/rad")
+    record(
+        "B1 flap E=25% AR=1e4 (M=16): dCL/d delta",
+        slope,
+        ref,
+        0.03,
+        "thin aerofoil 2(pi - th_h + sin th_h)",
+        unit="/rad",
+    )
     assert cl[1] > 0 > cl[0]
     assert abs(slope / ref - 1) < 0.03, (slope, ref)
 

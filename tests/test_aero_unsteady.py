@@ -59,8 +59,13 @@ def test_wagner_step_in_angle_of_attack(record):
     late = errs[errs[:, 0] >= 2.0]
     for band, e, tol in (("1 <= s < 2", early, 0.04), ("2 <= s <= 20", late, 0.02)):
         s_w, err_w = e[np.argmax(np.abs(e[:, 1]))]
-        record(f"B2 Wagner AR=1000 (M=32): CL/CL_ss, worst {band}", (1 + err_w) * wagner(s_w),
-               wagner(s_w), tol, f"R.T. Jones approx. of Wagner, at s = {s_w:.3g}")
+        record(
+            f"B2 Wagner AR=1000 (M=32): CL/CL_ss, worst {band}",
+            (1 + err_w) * wagner(s_w),
+            wagner(s_w),
+            tol,
+            f"R.T. Jones approx. of Wagner, at s = {s_w:.3g}",
+        )
     assert np.max(np.abs(early[:, 1])) < 0.04, early
     assert np.max(np.abs(late[:, 1])) < 0.02, late
     assert solver.n_factorizations == 2  # steady + one bound AIC reused for every step
@@ -99,12 +104,22 @@ def test_kussner_sharp_edged_gust(record):
         psi[round(2 * r.t, 6)] = r.total_force[2] / cl_ss
     for s, ref in KUSSNER_TABLE.items():
         tol = 0.12 if s == 2.0 else 0.02
-        record(f"B2 Kussner AR=1000 (M=16): CL/CL_ss at s={s:g}", psi[s], ref, tol,
-               "Kussner table in SHARPy test_wake_cfl_n1")
+        record(
+            f"B2 Kussner AR=1000 (M=16): CL/CL_ss at s={s:g}",
+            psi[s],
+            ref,
+            tol,
+            "Kussner table in SHARPy test_wake_cfl_n1",
+        )
     ss = [s for s in psi if 3.0 <= s <= 20.0]
     s_w = max(ss, key=lambda s: abs(psi[s] / kussner(s) - 1))
-    record("B2 Kussner AR=1000 (M=16): CL/CL_ss, worst 3 <= s <= 20", psi[s_w], kussner(s_w),
-           0.04, f"Sears-Sparks approx., at s = {s_w:.3g}")
+    record(
+        "B2 Kussner AR=1000 (M=16): CL/CL_ss, worst 3 <= s <= 20",
+        psi[s_w],
+        kussner(s_w),
+        0.04,
+        f"Sears-Sparks approx., at s = {s_w:.3g}",
+    )
     for s, ref in KUSSNER_TABLE.items():
         tol = 0.12 if s == 2.0 else 0.02
         assert abs(psi[s] / ref - 1) < tol, (s, psi[s], ref)
@@ -147,8 +162,13 @@ def test_kussner_front_at_trailing_edge_converges_with_M(record):
     """
     ref = KUSSNER_TABLE[2.0]
     errs = {M: _kussner_history(M, 2.0, samples=8)[2.0] / ref - 1 for M in (16, 32, 64)}
-    record("B2 Kussner AR=1000 (M=64, ring-averaged): CL/CL_ss at s=2", (1 + errs[64]) * ref,
-           ref, 0.04, "Kussner table in SHARPy test_wake_cfl_n1")
+    record(
+        "B2 Kussner AR=1000 (M=64, ring-averaged): CL/CL_ss at s=2",
+        (1 + errs[64]) * ref,
+        ref,
+        0.04,
+        "Kussner table in SHARPy test_wake_cfl_n1",
+    )
     assert 0 < errs[64] < 0.04, errs
     assert errs[16] / errs[32] > 1.5 and errs[32] / errs[64] > 1.5, errs
 
@@ -162,8 +182,13 @@ def test_kussner_sub_panel_time_step_needs_ring_averaged_normalwash(record):
     ref = KUSSNER_TABLE[1.0]
     point = _kussner_history(16, 1.0, dt_panels=0.5)[1.0]
     avg = _kussner_history(16, 1.0, dt_panels=0.5, samples=8)[1.0]
-    record("B2 Kussner AR=1000 (M=16, dt=c/2MU, ring-averaged): CL/CL_ss at s=1", avg, ref,
-           0.06, "Kussner table in SHARPy test_wake_cfl_n1")
+    record(
+        "B2 Kussner AR=1000 (M=16, dt=c/2MU, ring-averaged): CL/CL_ss at s=1",
+        avg,
+        ref,
+        0.06,
+        "Kussner table in SHARPy test_wake_cfl_n1",
+    )
     assert point / ref - 1 > 0.5, point  # the staircase artefact this option removes
     assert abs(avg / ref - 1) < 0.06, avg
 
@@ -180,8 +205,15 @@ def _record_harmonic(record, what, amp_uvlm, amp_ref):
     record(f"B2 Theodorsen {what}: |CL| amplitude", abs(amp_uvlm), abs(amp_ref), 0.03, src)
     ph, ph_ref = np.degrees(np.angle(amp_uvlm)), np.degrees(np.angle(amp_ref))
     err = (ph - ph_ref + 180.0) % 360.0 - 180.0
-    record(f"B2 Theodorsen {what}: CL phase", ph, ph_ref, "3 deg abs", src,
-           passed=abs(err) < 3.0, unit="deg")
+    record(
+        f"B2 Theodorsen {what}: CL phase",
+        ph,
+        ph_ref,
+        "3 deg abs",
+        src,
+        passed=abs(err) < 3.0,
+        unit="deg",
+    )
 
 
 def _fit_amplitude(ts, cl, w):
@@ -276,8 +308,9 @@ def test_harmonic_pitch_theodorsen(k, M, record):
         cl.append(r.total_force[2] * norm)
     amp_uvlm = _fit_amplitude(np.array(ts[-n_per:]), np.array(cl[-n_per:]), w)
     amp_al = -1j * a0  # alpha = Re(-i alpha0 e^{i w t})
-    amp_ref = amp_al * (np.pi * (1j * k + a * k**2)
-                        + 2 * np.pi * theodorsen(k) * (1 + (0.5 - a) * 1j * k))
+    amp_ref = amp_al * (
+        np.pi * (1j * k + a * k**2) + 2 * np.pi * theodorsen(k) * (1 + (0.5 - a) * 1j * k)
+    )
     ratio = amp_uvlm / amp_ref
     _record_harmonic(record, f"pitch c/4 k={k:g} (M={M})", amp_uvlm, amp_ref)
     assert abs(abs(ratio) - 1) < 0.03, (abs(amp_uvlm), abs(amp_ref))

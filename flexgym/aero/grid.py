@@ -239,9 +239,7 @@ class BoundLattice:
                     f"({int(np.sum(bad))} such panels)"
                 )
 
-    def geometry(
-        self, vertices: list[np.ndarray], velocities: list[np.ndarray] | None
-    ) -> Geometry:
+    def geometry(self, vertices: list[np.ndarray], velocities: list[np.ndarray] | None) -> Geometry:
         """Ring vertices, collocation points, normals, areas, segments (vectorized)."""
         X = self.stack(vertices, "vertex positions", allow_none=False)
         V = self.stack(velocities, "vertex velocities", allow_none=True)

@@ -115,8 +115,9 @@ class UVLM:
         if int(wake_panels) < 1:
             raise ValueError(f"wake_panels must be >= 1, got {wake_panels}")
         if int(normalwash_samples) != normalwash_samples or int(normalwash_samples) < 1:
-            raise ValueError(f"normalwash_samples must be an integer >= 1, got "
-                             f"{normalwash_samples}")
+            raise ValueError(
+                f"normalwash_samples must be an integer >= 1, got {normalwash_samples}"
+            )
         self.normalwash_samples = int(normalwash_samples)
         self.lattice = BoundLattice(list(surfaces))
         self.surfaces = self.lattice.surfaces
@@ -171,8 +172,9 @@ class UVLM:
             raise ValueError(f"time step dt must be > 0, got {dt}")
         return float(dt)
 
-    def _ext_normalwash(self, geo: Geometry, u_ext: VelocityField, t: float,
-                        u_c: np.ndarray) -> np.ndarray:
+    def _ext_normalwash(
+        self, geo: Geometry, u_ext: VelocityField, t: float, u_c: np.ndarray
+    ) -> np.ndarray:
         """(u_ext - v_surface) . n per ring (n_r,): at the collocation point (``u_c``) or
         averaged along the ring's chordwise centre line (``normalwash_samples`` > 1)."""
         ns = self.normalwash_samples
@@ -249,8 +251,9 @@ class UVLM:
             self._lu_key = key
         return self._lu
 
-    def _result(self, t: float, geo: Geometry, gamma: np.ndarray, dgdt: np.ndarray,
-                forces: AeroForces) -> AeroResult:
+    def _result(
+        self, t: float, geo: Geometry, gamma: np.ndarray, dgdt: np.ndarray, forces: AeroForces
+    ) -> AeroResult:
         lat = self.lattice
         return AeroResult(
             t=t,
@@ -264,8 +267,14 @@ class UVLM:
             areas=geo.area,
         )
 
-    def _loads(self, geo: Geometry, gamma: np.ndarray, dgdt: np.ndarray, u_mid: np.ndarray,
-               uw_mid: np.ndarray) -> AeroForces:
+    def _loads(
+        self,
+        geo: Geometry,
+        gamma: np.ndarray,
+        dgdt: np.ndarray,
+        u_mid: np.ndarray,
+        uw_mid: np.ndarray,
+    ) -> AeroForces:
         g_seg = self.lattice.S @ gamma
         ub = self._ind(geo.mid, geo.seg_a, geo.seg_b, g_seg)
         v_rel = u_mid + uw_mid + ub - geo.v_mid
@@ -286,8 +295,13 @@ class UVLM:
         if self.steady_wake_length is not None:
             return float(self.steady_wake_length)
         ext = float(np.linalg.norm(geo.X.max(axis=0) - geo.X.min(axis=0)))
-        chord = float(np.max(np.linalg.norm(geo.X[self.lattice.quad[:, 1]]
-                                             - geo.X[self.lattice.quad[:, 0]], axis=1)))
+        chord = float(
+            np.max(
+                np.linalg.norm(
+                    geo.X[self.lattice.quad[:, 1]] - geo.X[self.lattice.quad[:, 0]], axis=1
+                )
+            )
+        )
         return max(100.0 * ext, 1000.0 * chord)
 
     # ------------------------------------------------------------------ steady
@@ -305,8 +319,9 @@ class UVLM:
         geo = lat.geometry(list(vertices), None if velocities is None else list(velocities))
         p_te, u_rel, spd = self._te_rows(geo, u_ext, t)
         L = self._wake_length(geo)
-        wx = [np.stack([p, p + L * u / s[:, None]]) for p, u, s in zip(p_te, u_rel, spd,
-                                                                       strict=True)]
+        wx = [
+            np.stack([p, p + L * u / s[:, None]]) for p, u, s in zip(p_te, u_rel, spd, strict=True)
+        ]
         a_w, b_w, _ = self._wake_segments(wx, [np.zeros((1, n)) for n in lat.N])
         c_soa = np.ascontiguousarray(geo.colloc.T)
         n_soa = np.ascontiguousarray(geo.normal.T)
@@ -418,8 +433,9 @@ class UVLM:
             raise AeroSolverError("wake positions became non-finite")
         # (2) shed: prepend the new trailing-edge row; newest panel gets Gamma_TE(t_n)
         wx, wg = [], []
-        for k, (x_old, n) in enumerate(zip(np.split(xw, np.cumsum(sizes)[:-1]), lat.N,
-                                           strict=True)):
+        for k, (x_old, n) in enumerate(
+            zip(np.split(xw, np.cumsum(sizes)[:-1]), lat.N, strict=True)
+        ):
             x = np.concatenate([geo.P[lat.te_rv[k]][None], x_old.reshape(-1, n + 1, 3)])
             g = np.concatenate([gamma_old[lat.te_ring[k]][None], self._wg[k]])
             # (3) truncation: merge the two oldest rows (far end absorbs the vorticity)
@@ -436,8 +452,10 @@ class UVLM:
         tg = np.concatenate([geo.colloc, geo.mid])
         u_all = self._u(u_ext, tg, t_new)
         uw_all = self._ind(tg, a_w, b_w, g_w)
-        rhs = -(self._ext_normalwash(geo, u_ext, t_new, u_all[:n_r])
-                + np.einsum("ij,ij->i", uw_all[:n_r], geo.normal))
+        rhs = -(
+            self._ext_normalwash(geo, u_ext, t_new, u_all[:n_r])
+            + np.einsum("ij,ij->i", uw_all[:n_r], geo.normal)
+        )
         gamma = self._solve(self._unsteady_lu(geo), rhs)
         dgdt = (gamma - gamma_old) / dt
         forces = self._loads(geo, gamma, dgdt, u_all[n_r:], uw_all[n_r:])
