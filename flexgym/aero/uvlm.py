@@ -390,6 +390,22 @@ class UVLM:
         self._geo, self._gamma, self._t = geo, gamma, float(t0)
         return self._result(float(t0), geo, gamma, dgdt, forces)
 
+    # solver state that a time step replaces (never mutates in place), for coupling iterations
+    _STATE = ("_geo", "_gamma", "_wx", "_wg", "_t", "_dt", "_lu", "_lu_key")
+
+    def checkpoint(self) -> dict:
+        """The solution state at the current time (wake, circulation, geometry, factorization).
+
+        :meth:`step` rebinds these fields instead of mutating them, so references suffice; a
+        strongly coupled aeroelastic step restores it to redo the same time step.
+        """
+        return {name: getattr(self, name) for name in self._STATE}
+
+    def restore(self, checkpoint: dict) -> None:
+        """Return to a state saved by :meth:`checkpoint`."""
+        for name, value in checkpoint.items():
+            setattr(self, name, value)
+
     @property
     def time(self) -> float:
         """Time of the current solution."""

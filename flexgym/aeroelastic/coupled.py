@@ -140,7 +140,7 @@ class CoupledSimulation:
             self.thrust = float(thrust)
         integ, uv = self.integrator, self.uvlm
         cp = integ.checkpoint()
-        snap = dict(uv.__dict__)  # UVLM.step rebinds (never mutates) its state: a shallow copy
+        snap = uv.checkpoint()
         guess = self._forces_g
         iterations = 0
         for _ in range(self.max_coupling_iterations):
@@ -149,7 +149,7 @@ class CoupledSimulation:
             self._forces_g = guess
             integ.step()
             st = integ.state
-            uv.__dict__.update(snap)
+            uv.restore(snap)
             _, x_g, v_g = self._lattice_g(st)
             res = uv.step(x_g, self.u_ext, velocities=v_g)
             new = res.forces.vertex
