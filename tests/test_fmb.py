@@ -150,7 +150,7 @@ def flexible_run() -> FMBHistory:
 
 
 @pytest.mark.slow
-def test_flexible_tip_deflection_matches_beam_estimate(flexible_run):
+def test_flexible_tip_deflection_matches_beam_estimate(flexible_run, record):
     """FORMULATION 3.2 (a)-(b) for σ = 50, p_R = 1: quasi-static beam estimates at t = 30 s.
 
     The anti-symmetric part (P minus left tip)/2 comes from the centripetal inertia of the arms,
@@ -164,6 +164,8 @@ def test_flexible_tip_deflection_matches_beam_estimate(flexible_run):
     est = tip_deflection_estimates(h.t[-1], info, 1.0)
     anti = 0.5 * (h.tip[-1, 2] - h.left_tip[-1, 2])
     sym = 0.5 * (h.tip[-1, 2] + h.left_tip[-1, 2])
+    record("FMB sigma=50 p_R=1: antisymmetric tip deflection at 30 s", anti,
+           float(est["antisymmetric"]), 0.15, "beam estimate (FORMULATION 3.2a)")  # fmt: skip
     assert anti < 0.0  # P (right tip, away from the centre on -y) goes down
     assert anti == pytest.approx(float(est["antisymmetric"]), rel=0.15)
     assert sym == pytest.approx(float(est["sag"] + est["spin"]), rel=0.15)

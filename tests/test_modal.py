@@ -104,7 +104,7 @@ def run(model, integ, info, steps):
     return np.array(out)
 
 
-def test_modal_error_is_second_order_in_amplitude():
+def test_modal_error_is_second_order_in_amplitude(record):
     # FMB (12 elements, p_R = 1, 20 s): with all modes, |modal − nonlinear| of the tip
     # displacement scales with amplitude² (amplitude ∝ 1/σ): doubling σ must cut it by > 3
     # (measured 4.0); and the relative error stays below 0.2% at σ = 50
@@ -117,6 +117,9 @@ def test_modal_error_is_second_order_in_amplitude():
         md = run(model, ModalIntegrator(mm, 0.1, loads=loads), info, 200)
         amps.append(np.abs(nl[:, :3]).max())
         errs.append(np.abs(md[:, :3] - nl[:, :3]).max())
+    record("FMB modal vs nonlinear: error ratio when the amplitude halves", errs[0] / errs[1],
+           4.0, "> 3 (second order)", "nonlinear beam it linearizes",
+           passed=errs[0] / errs[1] > 3.0)  # fmt: skip
     assert errs[0] / errs[1] > 3.0, errs
     assert errs[1] / amps[1] < 2e-3
 
@@ -135,7 +138,7 @@ def test_modal_error_falls_with_modes(fmb12):
 
 
 @pytest.mark.parametrize("fidelity", ["nonlinear", "modal", "mean-axes"])
-def test_rigid_limit_follows_closed_form(fidelity):
+def test_rigid_limit_follows_closed_form(fidelity, record):
     # very stiff FMB (σ = 1e5): speed v = F_T' t²/(2m) and vertical velocity −F_G' t²/(2m) of the
     # rigid body (FORMULATION 3.4) within 0.5% at t = 20 s, for all three fidelities
     model, info = build_fmb(1e5, 12)
@@ -146,6 +149,9 @@ def test_rigid_limit_follows_closed_form(fidelity):
         integ = ModalIntegrator(ModalModel.build(model, 6), 0.1, loads=loads, fidelity=fidelity)
     out = run(model, integ, info, 200)
     ref = rigid_body_closed_form(np.array([20.0]), info.mass, 1.0)
+    record(f"FMB rigid limit ({fidelity}): speed at 20 s", np.linalg.norm(out[-1, 3:5]),
+           ref["v"][0], 5e-3, "closed form v = F_T' t^2/(2m) (FORMULATION 3.4)",
+           unit="m/s")  # fmt: skip
     assert abs(np.linalg.norm(out[-1, 3:5]) / ref["v"][0] - 1) < 5e-3
     assert abs(out[-1, 5] / ref["v_z"][0] - 1) < 5e-3
 
