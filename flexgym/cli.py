@@ -102,18 +102,32 @@ def _simulate(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from flexgym.aero.gusts import OneMinusCosineGust
     from flexgym.aeroelastic.coupled import OUTPUT_COLUMNS, CoupledSimulation
     from flexgym.aeroelastic.trim import perturbed_equilibrium
+    from flexgym.structure.modal import ModalIntegrator, ModalModel
 
     ac, tr = _trim(args)
     roll = np.deg2rad(args.roll0_deg)
     st0 = perturbed_equilibrium(ac, tr, roll) if roll else tr.state
-    sim = CoupledSimulation(ac, tr, dt=args.dt)
+    integrator = None
+    if args.structure != "nonlinear":
+        n_el = 0 if args.structure == "rigid" else args.modes
+        modal = ModalModel.build(ac.model, n_elastic=n_el, equilibrium=tr.state)
+        fid = "mean-axes" if args.structure == "mean-axes" else "modal"
+        integrator = ModalIntegrator(modal, args.dt, fidelity=fid)
+    gust = None
+    if args.gust_amplitude:
+        # vertical 1-cos gust (G is z-down: up is −z) whose front stands 30 m ahead of the nose
+        gust = OneMinusCosineGust(args.gust_amplitude, 0.5 * args.gust_length, (0.0, 0.0, -1.0),
+                                  front_position=(30.0, 0.0, 0.0)).velocity  # fmt: skip
+    sim = CoupledSimulation(ac, tr, dt=args.dt, integrator=integrator, gust=gust)
     sim.reset(initial=st0, roll=roll)
     rows = sim.run(args.time, progress=True)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    stem = out / f"hale_s{args.sigma:g}_p{args.pdih:g}_roll{args.roll0_deg:g}"
+    stem = out / (f"hale_{args.structure}_s{args.sigma:g}_p{args.pdih:g}_roll{args.roll0_deg:g}"
+                  f"_gust{args.gust_amplitude:g}")  # fmt: skip
     np.savetxt(f"{stem}.csv", rows, delimiter=",", header=",".join(OUTPUT_COLUMNS), comments="")
     np.savez(f"{stem}.npz", rows=rows, columns=np.array(OUTPUT_COLUMNS))
     col = {c: i for i, c in enumerate(OUTPUT_COLUMNS)}
@@ -153,6 +167,17 @@ def main(argv: list[str] | None = None) -> int:
             q.add_argument("--time", type=float, default=50.0, help="duration (s)")
             q.add_argument("--dt", type=float, default=0.05, help="time step (s)")
             q.add_argument("--output", default="results", help="output folder")
+            q.add_argument("--structure", default="nonlinear",
+                           choices=["nonlinear", "modal", "mean-axes", "rigid"])  # fmt: skip
+            q.add_argument("--modes", type=int, default=20, help="elastic modes (modal)")
+            q.add_argument(
+                "--gust-amplitude",
+                type=float,
+                default=0.0,
+                help="vertical 1-cos gust velocity U_ds (m/s), 0: still air",
+            )
+            q.add_argument("--gust-length", type=float, default=20.0,
+                           help="gust length 2H (m)")  # fmt: skip
     args = parser.parse_args(argv)
     if args.command == "trim":
         _trim(args)
