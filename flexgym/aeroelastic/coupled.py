@@ -143,11 +143,16 @@ class CoupledSimulation:
         snap = uv.checkpoint()
         guess = self._forces_g
         iterations = 0
+        st = None
+        warm = isinstance(integ, NewmarkIntegrator)  # it can restart Newton from the last pass
         for _ in range(self.max_coupling_iterations):
             iterations += 1
             integ.restore(cp)
             self._forces_g = guess
-            integ.step()
+            if warm and st is not None:
+                integ.step(guess=st)
+            else:
+                integ.step()
             st = integ.state
             uv.restore(snap)
             _, x_g, v_g = self._lattice_g(st)

@@ -212,13 +212,20 @@ class NewmarkIntegrator:
         return st
 
     # ---- one step -----------------------------------------------------------------------------
-    def step(self) -> BeamState:
+    def step(self, guess: BeamState | None = None) -> BeamState:
         """Advance the state by Δt (raises :class:`ConvergenceError` on failure).
 
+        ``guess``: a state at t + Δt from an earlier solve of this same step (e.g. the previous
+        pass of an aeroelastic coupling iteration) to start Newton from instead of the predictor.
         A step whose Newton iteration fails is retried as two half steps (recursively, down to
         Δt/8): Newton's basin shrinks with Δt on very stiff members, and two Newmark half steps
         are as valid an integration of the same interval.
         """
+        if guess is not None:
+            try:
+                return self._step_once(guess)
+            except ConvergenceError:
+                pass  # fall back to the predictor
         return self._step_split(self.dt, 0)
 
     def _step_split(self, dt: float, depth: int) -> BeamState:
@@ -234,7 +241,7 @@ class NewmarkIntegrator:
         self._step_split(0.5 * dt, depth + 1)
         return self._step_split(0.5 * dt, depth + 1)
 
-    def _step_once(self) -> BeamState:
+    def _step_once(self, guess: BeamState | None = None) -> BeamState:
         m = self.model
         h, gam, bn = self.dt, self.gamma, self.beta_n
         old = self.state
@@ -254,6 +261,11 @@ class NewmarkIntegrator:
             st.beta_dot = np.zeros(6)
         else:
             st.beta, st.beta_dot = self._motion(st.time)
+        if guess is not None:  # same step, same Newmark relations: any of its iterates will do
+            for f in ("pos", "rot", "vel", "rotvel", "acc", "rotacc"):
+                getattr(st, f)[:] = getattr(guess, f)
+            if self.free_flying:
+                st.beta, st.beta_dot = guess.beta.copy(), guess.beta_dot.copy()
         c1, c2 = gam / (bn * h), 1.0 / (bn * h * h)
         n = m.n_dof if self.free_flying else m.n_struct
         if self.conserve_momentum:
