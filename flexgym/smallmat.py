@@ -3,74 +3,16 @@
 numba maps ``@`` to BLAS, which costs microseconds of call overhead on 3x3 operands and refuses
 mixed real/complex operands (needed by complex-step tangents). These loops are inlined instead.
 
-Two flavours:
-
-* array functions (``mv``, ``mtv``, ``mm``, ``mtm``) for general shapes; each call allocates its
-  result on the heap;
-* tuple functions (suffix ``3``) on 3-vectors ``(x, y, z)`` and 3x3 matrices as row tuples
-  ``((a00, a01, a02), (a10, ...), ...)``. Tuples are stack values in numba: no allocation, and
-  LLVM keeps them in registers. They are generic over float/complex, and mixed operands
+The functions (suffix ``3``) work on 3-vectors ``(x, y, z)`` and 3x3 matrices as row tuples
+``((a00, a01, a02), (a10, ...), ...)``. Tuples are stack values in numba: no allocation, and
+LLVM keeps them in registers. They are generic over float/complex, and mixed operands
   specialize (a real factor times a complex one costs half a complex product), which the
   complex-step kernels exploit. ``v3``/``m3`` read array views into tuples.
 """
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
-
-
-@njit(cache=True, inline="always")
-def mv(a, x):
-    """a @ x."""
-    z = a[0, 0] * x[0] * 0.0
-    out = np.full(a.shape[0], z)
-    for i in range(a.shape[0]):
-        acc = z
-        for j in range(a.shape[1]):
-            acc += a[i, j] * x[j]
-        out[i] = acc
-    return out
-
-
-@njit(cache=True, inline="always")
-def mtv(a, x):
-    """a.T @ x."""
-    z = a[0, 0] * x[0] * 0.0
-    out = np.full(a.shape[1], z)
-    for j in range(a.shape[1]):
-        acc = z
-        for i in range(a.shape[0]):
-            acc += a[i, j] * x[i]
-        out[j] = acc
-    return out
-
-
-@njit(cache=True, inline="always")
-def mm(a, b):
-    """a @ b."""
-    z = a[0, 0] * b[0, 0] * 0.0
-    out = np.full((a.shape[0], b.shape[1]), z)
-    for i in range(a.shape[0]):
-        for k in range(a.shape[1]):
-            aik = a[i, k]
-            for j in range(b.shape[1]):
-                out[i, j] += aik * b[k, j]
-    return out
-
-
-@njit(cache=True, inline="always")
-def mtm(a, b):
-    """a.T @ b."""
-    z = a[0, 0] * b[0, 0] * 0.0
-    out = np.full((a.shape[1], b.shape[1]), z)
-    for k in range(a.shape[0]):
-        for i in range(a.shape[1]):
-            aki = a[k, i]
-            for j in range(b.shape[1]):
-                out[i, j] += aki * b[k, j]
-    return out
-
 
 # ---- fixed-size tuple algebra (stack values, complex-safe) --------------------------------------
 
