@@ -5,9 +5,9 @@ mixed real/complex operands (needed by complex-step tangents). These loops are i
 
 The functions (suffix ``3``) work on 3-vectors ``(x, y, z)`` and 3x3 matrices as row tuples
 ``((a00, a01, a02), (a10, ...), ...)``. Tuples are stack values in numba: no allocation, and
-LLVM keeps them in registers. They are generic over float/complex, and mixed operands
-  specialize (a real factor times a complex one costs half a complex product), which the
-  complex-step kernels exploit. ``v3``/``m3`` read array views into tuples.
+LLVM keeps them in registers. They are generic over float/complex, and mixed operands specialize
+(a real factor times a complex one costs half a complex product), which the complex-step kernels
+exploit. ``v3``/``m3`` read array views into tuples.
 """
 
 from __future__ import annotations
