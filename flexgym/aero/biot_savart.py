@@ -30,6 +30,32 @@ _INV_4PI = 1.0 / (4.0 * np.pi)
 _TINY = 1e-30  # keeps 0/0 -> 0 for zero-length segments and targets on end points
 
 
+@njit(cache=True, fastmath=True, inline="always")
+def _segment(px, py, pz, ax, ay, az, bx, by, bz, rc2):  # pragma: no cover - compiled
+    """Unit-circulation Biot-Savart of segment A->B at P, times 4π: f (r0 × r1) = (f; c)."""
+    r0x = bx - ax
+    r0y = by - ay
+    r0z = bz - az
+    r1x = px - ax
+    r1y = py - ay
+    r1z = pz - az
+    r2x = px - bx
+    r2y = py - by
+    r2z = pz - bz
+    cx = r0y * r1z - r0z * r1y
+    cy = r0z * r1x - r0x * r1z
+    cz = r0x * r1y - r0y * r1x
+    c2 = cx * cx + cy * cy + cz * cz
+    r02 = r0x * r0x + r0y * r0y + r0z * r0z
+    n1 = np.sqrt(r1x * r1x + r1y * r1y + r1z * r1z + _TINY)
+    n2 = np.sqrt(r2x * r2x + r2y * r2y + r2z * r2z + _TINY)
+    d1 = r0x * r1x + r0y * r1y + r0z * r1z
+    d2 = r0x * r2x + r0y * r2y + r0z * r2z
+    # one division per segment: (d1/n1 - d2/n2) / den; branch-free cut-off r_c² |r0|²
+    f = (d1 * n2 - d2 * n1) / (n1 * n2 * (c2 + rc2 * r02) + _TINY)
+    return f, cx, cy, cz
+
+
 @njit(cache=True, fastmath=True, parallel=True)
 def _velocity_kernel(t, a, b, gam, rc2, out):  # pragma: no cover - compiled
     nt = t.shape[1]
@@ -48,26 +74,8 @@ def _velocity_kernel(t, a, b, gam, rc2, out):  # pragma: no cover - compiled
         sv = 0.0
         sw = 0.0
         for s in range(ns):
-            r0x = bx[s] - ax[s]
-            r0y = by[s] - ay[s]
-            r0z = bz[s] - az[s]
-            r1x = px - ax[s]
-            r1y = py - ay[s]
-            r1z = pz - az[s]
-            r2x = px - bx[s]
-            r2y = py - by[s]
-            r2z = pz - bz[s]
-            cx = r0y * r1z - r0z * r1y
-            cy = r0z * r1x - r0x * r1z
-            cz = r0x * r1y - r0y * r1x
-            c2 = cx * cx + cy * cy + cz * cz
-            r02 = r0x * r0x + r0y * r0y + r0z * r0z
-            n1 = np.sqrt(r1x * r1x + r1y * r1y + r1z * r1z + _TINY)
-            n2 = np.sqrt(r2x * r2x + r2y * r2y + r2z * r2z + _TINY)
-            d1 = r0x * r1x + r0y * r1y + r0z * r1z
-            d2 = r0x * r2x + r0y * r2y + r0z * r2z
-            # one division per segment: (d1/n1 - d2/n2) / den
-            f = gam[s] * (d1 * n2 - d2 * n1) / (n1 * n2 * (c2 + rc2 * r02) + _TINY)
+            f, cx, cy, cz = _segment(px, py, pz, ax[s], ay[s], az[s], bx[s], by[s], bz[s], rc2)
+            f *= gam[s]
             su += f * cx
             sv += f * cy
             sw += f * cz
@@ -95,25 +103,7 @@ def _normalwash_kernel(t, nrm, a, b, rc2, out):  # pragma: no cover - compiled
         nz = nrm[2, i] * _INV_4PI
         row = out[i]
         for s in range(ns):
-            r0x = bx[s] - ax[s]
-            r0y = by[s] - ay[s]
-            r0z = bz[s] - az[s]
-            r1x = px - ax[s]
-            r1y = py - ay[s]
-            r1z = pz - az[s]
-            r2x = px - bx[s]
-            r2y = py - by[s]
-            r2z = pz - bz[s]
-            cx = r0y * r1z - r0z * r1y
-            cy = r0z * r1x - r0x * r1z
-            cz = r0x * r1y - r0y * r1x
-            c2 = cx * cx + cy * cy + cz * cz
-            r02 = r0x * r0x + r0y * r0y + r0z * r0z
-            n1 = np.sqrt(r1x * r1x + r1y * r1y + r1z * r1z + _TINY)
-            n2 = np.sqrt(r2x * r2x + r2y * r2y + r2z * r2z + _TINY)
-            d1 = r0x * r1x + r0y * r1y + r0z * r1z
-            d2 = r0x * r2x + r0y * r2y + r0z * r2z
-            f = (d1 * n2 - d2 * n1) / (n1 * n2 * (c2 + rc2 * r02) + _TINY)
+            f, cx, cy, cz = _segment(px, py, pz, ax[s], ay[s], az[s], bx[s], by[s], bz[s], rc2)
             row[s] = f * (cx * nx + cy * ny + cz * nz)
 
 

@@ -40,6 +40,15 @@ class StepReport:
     increment: float
 
 
+def newmark_parameters(dt: float, alpha: float) -> tuple[float, float]:
+    """(γ, β_N) = (½ + α, (1 + α)²/4) of the damped Newmark scheme, with the inputs checked."""
+    if not dt > 0.0:
+        raise BeamInputError(f"time step must be positive, got dt = {dt}")
+    if not alpha >= 0.0:
+        raise BeamInputError(f"Newmark damping alpha must be >= 0, got {alpha}")
+    return 0.5 + alpha, 0.25 * (1.0 + alpha) ** 2
+
+
 def advance_frame(old: BeamState, st: BeamState, dt: float) -> None:
     """Quaternion and inertial position of A at t + Δt from the midpoint rates (in place on st)."""
     w_mid = 0.5 * (old.beta[3:] + st.beta[3:])
@@ -102,18 +111,13 @@ class NewmarkIntegrator:
         max_iterations: int = 25,
         conserve_momentum: bool = False,
     ) -> None:
-        if not dt > 0.0:
-            raise BeamInputError(f"time step must be positive, got dt = {dt}")
-        if alpha < 0.0:
-            raise BeamInputError(f"Newmark damping alpha must be >= 0, got {alpha}")
+        self.gamma, self.beta_n = newmark_parameters(dt, alpha)
         self.model = model
         self.dt = float(dt)
         self.loads = loads
         self.gravity_g = np.zeros(3) if gravity is None else np.asarray(gravity, float)
         self.free_flying = free_flying
         self.prescribed = prescribed_motion
-        self.gamma = 0.5 + alpha
-        self.beta_n = 0.25 * (1.0 + alpha) ** 2
         self.tol = tol
         self.max_iterations = max_iterations
         self.asm = Assembler(model)

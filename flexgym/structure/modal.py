@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from flexgym.structure.assembly import Assembler
-from flexgym.structure.dynamic import advance_frame, run_steps
+from flexgym.structure.dynamic import advance_frame, newmark_parameters, run_steps
 from flexgym.structure.errors import BeamInputError, ConvergenceError
 from flexgym.structure.free_modes import free_free_modes
 from flexgym.structure.loads import LoadSpec, NodalLoads, evaluate_loads
@@ -202,8 +202,7 @@ class ModalIntegrator:
     ) -> None:
         if fidelity not in FIDELITIES:
             raise BeamInputError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
-        if not dt > 0.0:
-            raise BeamInputError(f"time step must be positive, got dt = {dt}")
+        self.gamma, self.beta_n = newmark_parameters(dt, alpha)
         self.modal = modal
         self.dt = float(dt)
         self.loads = loads
@@ -211,7 +210,6 @@ class ModalIntegrator:
         self.fidelity = fidelity
         # mean axes only: add the elastic modes' frame motion to the geometry (see nodal_state)
         self.frame_drift = bool(frame_drift) and fidelity == "mean-axes"
-        self.gamma, self.beta_n = 0.5 + alpha, 0.25 * (1.0 + alpha) ** 2
         self.tol, self.max_iterations = tol, max_iterations
         self.forces = ExternalForces(modal.model)
         t = modal.tensors
