@@ -194,3 +194,58 @@ def test_compiled_load_free_step_matches_general_path(fmb12):
         out.append((integ.y.copy(), integ.state.quat.copy(), integ.state.position_g.copy()))
     for a, b in zip(*out):
         assert np.allclose(a, b, rtol=1e-10, atol=1e-12)
+
+
+def test_small_lu_solves_like_lapack_with_row_swaps():
+    """lu_factor_small / lu_solve_small against numpy's LAPACK solve (reference) on matrices
+    that need row swaps; tolerance: round-off of a condition number ~1e2 (1e-12)."""
+    from flexgym.structure.modal_kernels import lu_factor_small, lu_solve_small
+
+    rng = np.random.default_rng(3)
+    for n in (2, 6, 26):
+        a = rng.normal(size=(n, n))
+        a[[0, n - 1]] = a[[n - 1, 0]] * 1e-3  # small pivots on top: swaps are needed
+        b = rng.normal(size=n)
+        lu, piv = lu_factor_small(a)
+        assert np.any(piv != np.arange(n))
+        x = lu_solve_small(lu, piv, b)
+        assert np.allclose(x, np.linalg.solve(a, b), rtol=1e-12, atol=1e-12), n
+
+
+def _spinning_step(fmb12, factors):
+    from flexgym.structure.modal_kernels import modal_newmark_solve
+
+    model, _, mm = fmb12
+    st0 = BeamState.undeformed(model.nodes0)
+    st0.beta = np.array([5.0, 0.0, -1.0, 0.2, 0.1, -0.3])
+    integ = ModalIntegrator(mm, 0.1)
+    integ.initialize(st0)
+    z = np.zeros((integ.modal.n_modes,) * 2)
+    return modal_newmark_solve(
+        integ.mass, integ.rates, integ.k_stif, integ.phi_r, integ.f0, np.zeros(len(integ.y)),
+        integ.y, integ.u, integ.a, 0.1, integ.gamma, integ.beta_n, 1e-10, 30, z, z,
+        np.empty(0), *factors,
+    )  # fmt: skip
+
+
+def test_kept_iteration_matrix_gives_the_newton_step(fmb12):
+    """The Newmark solve keeps its iteration matrix while Newton contracts fast and refreshes it
+    otherwise. Started from the factors of a wrong matrix (half the true one: contraction 0.5),
+    or from the right ones, it must reach the step of a fresh start to round-off (1e-13 of the
+    state's scale; reference: the fresh solve, whose first iteration factors the true matrix)."""
+    from flexgym.structure.modal_kernels import lu_factor_small
+
+    y, u, a, it, lu, piv = _spinning_step(fmb12, (np.empty((0, 0)), np.empty(0, np.int64)))
+    assert it > 0
+    scale = 1.0 + np.abs(y).max()
+    n = len(y)
+    pj = (np.tril(lu, -1) + np.eye(n)) @ np.triu(lu)  # the rows of J, swapped as factored
+    jac = pj.copy()
+    for k in reversed(range(n)):
+        jac[[k, piv[k]]] = jac[[piv[k], k]]
+    wrong = lu_factor_small(0.5 * jac)
+    for factors in ((lu, piv), wrong):
+        y2, u2, a2, it2, _, _ = _spinning_step(fmb12, factors)
+        assert it2 > 0
+        assert np.abs(y2 - y).max() < 1e-13 * scale
+        assert np.abs(u2 - u).max() < 1e-13 * scale * 10.0  # u = u* + c1 Δy, c1 = 20 / s

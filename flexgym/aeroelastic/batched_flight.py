@@ -133,7 +133,7 @@ class BatchedFlight:
         fm, m = model, integrator.modal.n_modes
         self.n_modes = m
         self._P = fk.step_constants(fm, integrator, dt, gravity)
-        integrator.load_damping = self._P[7]
+        integrator.load_damping = self._P.load_damping
         self._ctrl_index = {c: i for i, c in enumerate(fm.controls)}
         self._trim_ctrl = np.array([trim.controls.get(c, 0.0) for c in fm.controls])
         self._initial_controls = check_controls(controls, self._ctrl_index)
@@ -355,14 +355,17 @@ class BatchedFlight:
         y1, u1, a1 = self.y.copy(), self.u.copy(), self.a.copy()
         qa, pa = self.quat.copy(), self.position.copy()
         it = self._iterations
+        m = self.n_modes
+        lus, pivs = np.empty((n, m, m)), np.empty((n, m), np.int64)  # the first pass's factors
         g = sample(q1, p1)
         fk.batch_pass(P, act, False, self.y, self.u, self.a, self.quat, self.position, q1, self.cx,
-                      d_ctrl, self._rates, self.thrust, g, y1, u1, a1, qa, pa, it)  # fmt: skip
+                      d_ctrl, self._rates, self.thrust, g, y1, u1, a1, qa, pa, it, lus,
+                      pivs)  # fmt: skip
         second = act & (it >= 0)
         g = sample(qa, pa)
         fk.batch_pass(P, second, True, self.y, self.u, self.a, self.quat, self.position, qa.copy(),
                       self.cx, d_ctrl, self._rates, self.thrust, g, y1, u1, a1, qa, pa,
-                      it)  # fmt: skip
+                      it, lus, pivs)  # fmt: skip
         done = second & (it >= 0)
         for arr, new in ((self.y, y1), (self.u, u1), (self.a, a1), (self.quat, qa),
                          (self.position, pa)):  # fmt: skip
@@ -402,7 +405,7 @@ class BatchedFlight:
     # ---- one member as a frame object (the integrator interface's ``frame``) ------------------
     def frame(self, i: int) -> SimpleNamespace:
         return SimpleNamespace(
-            beta=self._P[5] @ self.u[i],
+            beta=self._P.phi_r @ self.u[i],
             quat=self.quat[i].copy(),
             position_g=self.position[i].copy(),
             time=float(self.time[i]),

@@ -21,6 +21,8 @@ kernels (plain loops), so no thread pool is touched by a step.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange
 
@@ -31,16 +33,53 @@ from flexgym.structure.modal_kernels import modal_newmark_solve
 N_OUT = 28
 
 
-def step_constants(fm, integ, dt: float, gravity: float) -> tuple:
-    """The tuple of constant arrays and scalars the kernels read (see module docstring)."""
+class StepConstants(NamedTuple):
+    """The constant arrays and scalars the kernels read (see module docstring)."""
+
+    mass: np.ndarray  # modal mass (m, m)
+    # the β-dependent tensors, structure.modal_kernels.rate_tensors (flat: numba's parallel
+    # loops take no nested tuples)
+    c_by_rate: np.ndarray
+    gyr_blocks: np.ndarray
+    gyr_pairs: np.ndarray
+    gyr_weight: np.ndarray
+    elastic: np.ndarray
+    k_stif: np.ndarray  # modal stiffness (m, m)
+    phi_r: np.ndarray  # β = Φ_R u (6, m)
+    f0: np.ndarray  # modal equilibrium force (m,)
+    load_damping: np.ndarray  # the aerodynamic forces ∝ u, β (m, m)
+    load_stiffness: np.ndarray  # constant part (m, m)
+    gravity_stiffness: np.ndarray  # ∂Q_grav/∂y per component of g_A (m, m, 3)
+    thrust_stiffness: np.ndarray  # per newton of thrust (m, m)
+    forces0: np.ndarray  # trim aerodynamic forces at the trim frame rates (m,)
+    gravity0: np.ndarray  # Q_grav per component of g_A (m, 3)
+    thrust0: np.ndarray  # per newton of thrust (m,)
+    control_forces: np.ndarray  # ∂Q/∂δ (m, n_c)
+    rate_forces: np.ndarray  # ∂Q/∂δ̇ (m, n_c)
+    gust_forces: np.ndarray  # ∂Q/∂g (m, n_g)
+    beta_trim: np.ndarray  # (6,)
+    dt: float
+    gamma: float
+    beta_newmark: float
+    tol: float
+    max_iterations: int
+    gravity: float
+    tip_rows: np.ndarray
+    tip0: np.ndarray
+    root0: np.ndarray
+    root_rows: np.ndarray
+    total_force0: np.ndarray
+    total_mass: float
+
+
+def step_constants(fm, integ, dt: float, gravity: float) -> StepConstants:
+    """The constants of one flight model and its modal integrator (see module docstring)."""
     p, b = fm.plant, fm.plant.blocks
     m = integ.modal.n_modes
     d_u, d_beta = p.D[:m, b["u"]], p.D[:m, b["beta"]]
-    kg = integ.k_gyr if integ.k_gyr is not None else integ._no_gyr
     c = np.ascontiguousarray
-    return (
-        c(integ.mass), c(integ.c), c(integ.k_stif), c(kg), integ.k_gyr is not None,
-        c(integ.phi_r), c(integ.f0),
+    return StepConstants(
+        c(integ.mass), *integ.rates, c(integ.k_stif), c(integ.phi_r), c(integ.f0),
         c(-(d_u + d_beta @ integ.phi_r)),  # load damping: the aerodynamic forces ∝ u, β
         c(fm.stiffness_aero - p.D[:m, b["y"]]),  # constant load stiffness
         c(fm.gravity_stiffness), c(fm.thrust_stiffness),
@@ -86,8 +125,8 @@ def _frame_beta(phi_r, u):
 @njit(cache=True, error_model="numpy")
 def predict_frame(P, u, quat, pos):
     """(ζ₁, r₁) at t_{n+1} from the rates at t_n (step 1)."""
-    h = P[18]
-    beta = _frame_beta(P[5], u)
+    h = P.dt
+    beta = _frame_beta(P.phi_r, u)
     q1 = quaternion_step(quat, beta[3:], h)
     r_half = quaternion_to_rotation(quaternion_step(quat, beta[3:], 0.5 * h))
     pos1 = pos.copy()
@@ -98,18 +137,18 @@ def predict_frame(P, u, quat, pos):
 @njit(cache=True, error_model="numpy")
 def modal_loads(P, quat, cx, d_ctrl, rates, thrust, gust):
     """Generalized forces (m,) fixed over the step and the load stiffness (m, m)."""
-    k_grav, k_thr, q_base, grav0, thr0, d_c, d_r, d_g = P[9:17]
-    gravity = P[23]
+    gravity = P.gravity
     r = quaternion_to_rotation(quat)
     g_a = gravity * r[2, :]  # C^{AG} (0, 0, g)
-    q = q_base + cx
-    _matvec_add(d_c, d_ctrl, q)
-    _matvec_add(d_r, rates, q)
-    _matvec_add(d_g, gust, q)
-    _matvec_add(grav0, g_a, q)
-    q += thrust * thr0
+    q = P.forces0 + cx
+    _matvec_add(P.control_forces, d_ctrl, q)
+    _matvec_add(P.rate_forces, rates, q)
+    _matvec_add(P.gust_forces, gust, q)
+    _matvec_add(P.gravity0, g_a, q)
+    q += thrust * P.thrust0
     m = q.shape[0]
-    kl = P[8] + thrust * k_thr
+    k_grav = P.gravity_stiffness
+    kl = P.load_stiffness + thrust * P.thrust_stiffness
     for i in range(m):
         for j in range(m):
             kl[i, j] += (
@@ -119,15 +158,18 @@ def modal_loads(P, quat, cx, d_ctrl, rates, thrust, gust):
 
 
 @njit(cache=True, error_model="numpy")
-def modal_pass(P, y0, u0, a0, quat0, pos0, quat_at, cx, d_ctrl, rates, thrust, gust, guess):
+def modal_pass(P, y0, u0, a0, quat0, pos0, quat_at, cx, d_ctrl, rates, thrust, gust, guess, lu,
+               piv):  # fmt: skip
     """One compiled Newmark step from t_n with gravity at ``quat_at`` (steps 2 and 3), Newton
-    started from ``guess`` (empty: the predictor); returns (y, u, a, iterations (−1: failed),
-    ζ, r) at t_{n+1}."""
-    mass, c, k_stif, k_gyr, gyr, phi_r, f0, c_lin = P[:8]
-    h, gam, bn, tol, max_it = P[18:23]
+    started from ``guess`` (empty: the predictor) and the factors ``lu, piv`` (empty: none);
+    returns (y, u, a, iterations (−1: failed), ζ, r, lu, piv) at t_{n+1}."""
+    phi_r, h = P.phi_r, P.dt
     q, kl = modal_loads(P, quat_at, cx, d_ctrl, rates, thrust, gust)
-    y, u, a, it = modal_newmark_solve(mass, c, k_stif, k_gyr, phi_r, f0, q, y0, u0, a0, h, gam, bn,
-                                      gyr, tol, max_it, kl, c_lin, guess)  # fmt: skip
+    tensors = (P.c_by_rate, P.gyr_blocks, P.gyr_pairs, P.gyr_weight, P.elastic)
+    y, u, a, it, lu, piv = modal_newmark_solve(
+        P.mass, tensors, P.k_stif, phi_r, P.f0, q, y0, u0, a0, h, P.gamma, P.beta_newmark, P.tol,
+        P.max_iterations, kl, P.load_damping, guess, lu, piv,
+    )  # fmt: skip
     # the frame from the midpoint rates (structure/dynamic.py advance_frame)
     b0 = _frame_beta(phi_r, u0)
     b1 = _frame_beta(phi_r, u)
@@ -137,14 +179,14 @@ def modal_pass(P, y0, u0, a0, quat0, pos0, quat_at, cx, d_ctrl, rates, thrust, g
     r_half = quaternion_to_rotation(quaternion_step(quat0, w_mid, 0.5 * h))
     pos1 = pos0.copy()
     _matvec_add(h * r_half, v_mid, pos1)
-    return y, u, a, it, quat1, pos1
+    return y, u, a, it, quat1, pos1, lu, piv
 
 
 @njit(cache=True, error_model="numpy")
 def aero_input(P, y, u, beta, d_ctrl, rates, gust, w):
     """w = [y; u; β − β_trim; δ − δ_trim; δ̇; g] into ``w`` (step 4)."""
     m, nc = y.shape[0], d_ctrl.shape[0]
-    beta_trim = P[17]
+    beta_trim = P.beta_trim
     w[:m] = y
     w[m : 2 * m] = u
     k = 2 * m
@@ -164,9 +206,9 @@ def _wrap_near(angle, previous):
 @njit(cache=True, error_model="numpy")
 def output_row(P, y, u, a, quat, pos, time, force, wind, euler_prev, has_prev, iterations, row):
     """FlightOutputs.as_row of one aircraft into ``row`` (step 5; flight_io.air_data)."""
-    phi_r = P[5]
-    gravity = P[23]
-    tip_rows, tip0, root0, root_rows, force0, mass = P[24:30]
+    phi_r, gravity, mass = P.phi_r, P.gravity, P.total_mass
+    tip_rows, tip0, root0, root_rows = P.tip_rows, P.tip0, P.root0, P.root_rows
+    force0 = P.total_force0
     beta = _frame_beta(phi_r, u)
     c_ga = quaternion_to_rotation(quat)
     v_air = beta[:3].copy()
@@ -216,9 +258,10 @@ def batch_predict(P, active, u, quat, pos, quat1, pos1):
 
 
 @njit(cache=True, error_model="numpy")
-def _member_pass(P, i, y, u, a, quat, pos, quat_at, cx, d_ctrl, rates, thrust, gust, guess):
+def _member_pass(P, i, y, u, a, quat, pos, quat_at, cx, d_ctrl, rates, thrust, gust, guess, lu,
+                 piv):  # fmt: skip
     return modal_pass(P, y[i], u[i], a[i], quat[i], pos[i], quat_at, cx[i], d_ctrl[i], rates[i],
-                      thrust[i], gust[i], guess)  # fmt: skip
+                      thrust[i], gust[i], guess, lu, piv)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -228,25 +271,31 @@ def _good(it, y, u):
 
 @njit(cache=True, error_model="numpy")
 def batch_pass(P, active, warm, y, u, a, quat, pos, quat_at, cx, d_ctrl, rates, thrust, gust,
-               y1, u1, a1, quat1, pos1, iterations):  # fmt: skip
+               y1, u1, a1, quat1, pos1, iterations, lus, pivs):  # fmt: skip
     """Steps 2/3 for every active member; the results go to the *1 arrays (a failed member:
-    iterations −1, its state untouched); ``warm``: Newton starts from y1 (the first pass)."""
-    none = np.empty(0)
+    iterations −1, its state untouched); ``warm``: Newton starts from y1 and the factors in
+    ``lus, pivs`` (the first pass's, which it stores there)."""
+    none, no_lu, no_piv = np.empty(0), np.empty((0, 0)), np.empty(0, np.int64)
     for i in range(active.shape[0]):
         if active[i]:
             guess = y1[i].copy() if warm else none
-            yi, ui, ai, it, qi, pi = _member_pass(P, i, y, u, a, quat, pos, quat_at[i], cx,
-                                                  d_ctrl, rates, thrust, gust, guess)  # fmt: skip
+            lu_i, piv_i = (lus[i], pivs[i]) if warm else (no_lu, no_piv)
+            yi, ui, ai, it, qi, pi, lu_i, piv_i = _member_pass(
+                P, i, y, u, a, quat, pos, quat_at[i], cx, d_ctrl, rates, thrust, gust, guess,
+                lu_i, piv_i,
+            )  # fmt: skip
             iterations[i] = it if _good(it, yi, ui) else -1
             if iterations[i] >= 0:
                 y1[i], u1[i], a1[i], quat1[i], pos1[i] = yi, ui, ai, qi, pi
+                lus[i], pivs[i] = lu_i, piv_i
 
 
 @njit(cache=True, error_model="numpy")
 def batch_inputs(P, active, y, u, d_ctrl, rates, gust, w):
     for i in range(active.shape[0]):
         if active[i]:
-            aero_input(P, y[i], u[i], _frame_beta(P[5], u[i]), d_ctrl[i], rates[i], gust[i], w[i])
+            beta = _frame_beta(P.phi_r, u[i])
+            aero_input(P, y[i], u[i], beta, d_ctrl[i], rates[i], gust[i], w[i])
 
 
 @njit(cache=True, error_model="numpy")
@@ -254,17 +303,20 @@ def _calm_member(P, i, y, u, a, quat, pos, cx, d_ctrl, rates, thrust, gust0, w, 
     """Steps 1-3 and the input assembly of member i in still air, in place; a failed Newton
     step leaves its state (iterations −1)."""
     q1, _ = predict_frame(P, u[i], quat[i], pos[i])
-    yi, ui, ai, it, qa, pa = _member_pass(P, i, y, u, a, quat, pos, q1, cx, d_ctrl, rates,
-                                          thrust, gust0, np.empty(0))  # fmt: skip
-    if _good(it, yi, ui):  # the correction, Newton started from the first pass
-        yi, ui, ai, it, qa, pa = _member_pass(P, i, y, u, a, quat, pos, qa, cx, d_ctrl, rates,
-                                              thrust, gust0, yi)  # fmt: skip
+    no_lu, no_piv = np.empty((0, 0)), np.empty(0, np.int64)
+    yi, ui, ai, it, qa, pa, lu, piv = _member_pass(
+        P, i, y, u, a, quat, pos, q1, cx, d_ctrl, rates, thrust, gust0, np.empty(0), no_lu, no_piv
+    )
+    if _good(it, yi, ui):  # the correction, Newton started from the first pass and its factors
+        yi, ui, ai, it, qa, pa, lu, piv = _member_pass(
+            P, i, y, u, a, quat, pos, qa, cx, d_ctrl, rates, thrust, gust0, yi, lu, piv
+        )
     if not _good(it, yi, ui):
         iterations[i] = -1
         return
     iterations[i] = it
     y[i], u[i], a[i], quat[i], pos[i] = yi, ui, ai, qa, pa
-    aero_input(P, yi, ui, _frame_beta(P[5], ui), d_ctrl[i], rates[i], gust0[i], w[i])
+    aero_input(P, yi, ui, _frame_beta(P.phi_r, ui), d_ctrl[i], rates[i], gust0[i], w[i])
 
 
 @njit(cache=True, error_model="numpy")
@@ -359,7 +411,7 @@ def batch_calm_full(P, active, split, y, u, a, quat, pos, time, x, cx, force, d_
         x[i] = out[0, :r]
         force[i] = out[0, r : r + 3]
         cx[i] = out[0, r + 3 :]
-        time[i] += P[18]
+        time[i] += P.dt
         output_row(P, y[i], u[i], a[i], quat[i], pos[i], time[i], force[i], wind[i],
                    euler_prev[i], has_prev[i], iterations[i], rows[i])  # fmt: skip
         euler_prev[i] = rows[i, 4:7]

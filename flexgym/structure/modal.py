@@ -29,7 +29,11 @@ from flexgym.structure.dynamic import advance_frame, newmark_parameters, run_ste
 from flexgym.structure.errors import BeamInputError, ConvergenceError
 from flexgym.structure.free_modes import free_free_modes
 from flexgym.structure.loads import LoadSpec, NodalLoads, evaluate_loads
-from flexgym.structure.modal_kernels import modal_newmark_solve, modal_residual_jacobian
+from flexgym.structure.modal_kernels import (
+    modal_newmark_solve,
+    modal_residual_jacobian,
+    rate_tensors,
+)
 from flexgym.structure.model import BeamModel
 from flexgym.structure.perturbation import ModalTensors, PerturbedMatrices, modal_tensors
 from flexgym.structure.state import BeamState
@@ -37,6 +41,7 @@ from flexgym.threads import limited
 
 #: the structure models a ModalIntegrator runs (the ``structure`` argument)
 MODAL_STRUCTURES = ("modal", "mean-axes")
+_NO_LU, _NO_PIVOTS = np.empty((0, 0)), np.empty(0, np.int64)  # no factors to start from
 
 
 @dataclass
@@ -240,7 +245,7 @@ class ModalIntegrator:
             self.k_stif[:ne, :ne] = t.k_stif[:ne, :ne]
             self.k_gyr = None
         self.f0 = t.f0
-        self._no_gyr = np.zeros((m, m, 6, 6))
+        self.rates = rate_tensors(self.c, self.k_gyr, self.k_stif)  # the kernels' layout
         # loads given directly in modal coordinates (the linear-aerodynamics flight model):
         # q = generalized_forces + ... fixed over a step, plus loads linear in the state,
         # −(load_stiffness y + load_damping u); all zero for the plain structure
@@ -265,10 +270,9 @@ class ModalIntegrator:
 
     def _residual(self, y, u, a, st, factors=(1.0, 0.0, 0.0)):
         q = self.generalized_forces + self._generalized_forces(st)
-        kg = self.k_gyr if self.k_gyr is not None else self._no_gyr
         return modal_residual_jacobian(
-            self.mass, self.c, self.k_stif, kg, self.phi_r, self.f0, q, y, u, a,
-            *factors, self.k_gyr is not None, self.load_stiffness, self.load_damping,
+            self.mass, self.rates, self.k_stif, self.phi_r, self.f0, q, y, u, a,
+            *factors, self.load_stiffness, self.load_damping,
         )  # fmt: skip
 
     def _sync(self, st: BeamState) -> None:
@@ -312,11 +316,10 @@ class ModalIntegrator:
         # frame (quaternion, position) is advanced, and the nodal state is rebuilt on demand
         state_loads = self.loads is not None or self.gravity_g.any()
         if not state_loads:  # generalized forces fixed or linear: the whole Newton loop compiled
-            kg = self.k_gyr if self.k_gyr is not None else self._no_gyr
-            y, u, a, it = modal_newmark_solve(
-                self.mass, self.c, self.k_stif, kg, self.phi_r, self.f0, self.generalized_forces,
-                self.y, self.u, self.a, h, gam, bn, self.k_gyr is not None, self.tol,
-                self.max_iterations, self.load_stiffness, self.load_damping, np.empty(0),
+            y, u, a, it, _, _ = modal_newmark_solve(
+                self.mass, self.rates, self.k_stif, self.phi_r, self.f0, self.generalized_forces,
+                self.y, self.u, self.a, h, gam, bn, self.tol, self.max_iterations,
+                self.load_stiffness, self.load_damping, np.empty(0), _NO_LU, _NO_PIVOTS,
             )  # fmt: skip
             st = _FrameOnly(old)
             st.time = old.time + h
