@@ -210,7 +210,9 @@ REUSE_CONTRACTION = 1e-2
 REUSE_ACCEPT = 1e-8
 
 
-@njit(cache=True, fastmath=True)
+# no fastmath here: the driver has few flops, and with it the whole solve measured 1.6x slower
+# (39 against 25 µs) and its finiteness check could be assumed away
+@njit(cache=True)
 def modal_newmark_solve(
     mass, rates, k_stif, phi_r, f0, q, y0, u0, a0, h, gam, bn, tol, max_it, k_lin, c_lin, guess,
     lu, piv,
