@@ -2,8 +2,12 @@
 
 HALE at V = 30 m/s, 16 elements per semi-span, M = 4, Δt = c / (M V) (wake panels as long as
 the bound ones) and a wake of 20 main-wing chords (80 rows); targets: assembly <= 5 s, the 50
-eigenvalues nearest z = 1 <= 5 s, the σ root locus (11 stiffnesses) <= 60 s. Wall and CPU
-(process) times are both recorded: on a shared machine the CPU time is the comparable one.
+eigenvalues nearest z = 1 <= 5 s, the σ root locus (11 trims + 11 analyses) <= 60 s. Wall and
+CPU (process) times are both recorded: on a shared machine the CPU time is the comparable one.
+The root locus is timed twice: one case after another in this process with the trims cached
+beforehand (``root_locus_s``, analyses only), and as a user runs it, trims included from an
+empty cache, through flexgym.scenarios.root_locus with one worker process per core
+(``root_locus_parallel``).
 Also the cost against the chordwise panels M (wake fixed at 20 chords) and the wake length
 (M = 4). Trims are computed first (cached) and not timed.
 Writes benchmarks/results/bench_monolithic.json.
@@ -20,6 +24,7 @@ from flexgym import provenance
 from flexgym.aeroelastic.monolithic import build_monolithic
 from flexgym.aeroelastic.stability import modes
 from flexgym.scenarios.hale import build_simulation
+from flexgym.scenarios.root_locus import root_locus
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEED, CHORD = 30.0, 1.0
@@ -43,6 +48,22 @@ def _case(sigma, elements, m, wake_chords, cache, dt=None, wake_panels=None) -> 
             "assembly_cpu_s": c1 - c0, "eigs_50_cpu_s": c2 - c1}  # fmt: skip
 
 
+def _parallel_locus(workers: int) -> dict:
+    """The σ locus from an empty trim cache (trims included), ``workers`` processes."""
+    m = 4
+    dt = CHORD / (m * SPEED)
+    rows = int(round(20.0 * CHORD / (SPEED * dt)))
+    cache = tempfile.mkdtemp(prefix="flexgym-bench-locus-")
+    t0 = time.perf_counter()
+    points = root_locus([(s, 0.25) for s in SIGMAS], workers=workers, n_elements_semispan=16,
+                        chordwise_panels=m, dt=dt, wake_panels=rows, k=50,
+                        cache_dir=cache)  # fmt: skip
+    wall = time.perf_counter() - t0
+    return {"workers": workers, "wall_s": wall, "case_s": [p.seconds for p in points],
+            "n_states": points[0].n_states,
+            "modes_found": [len(p.modes) for p in points]}  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="skip the scaling studies")
@@ -64,6 +85,7 @@ def main() -> None:
     t0 = time.perf_counter()
     out["root_locus_cases"] = [_case(s, 16, 4, 20.0, cache) for s in SIGMAS]
     out["root_locus_s"] = time.perf_counter() - t0
+    out["root_locus_parallel"] = _parallel_locus(workers=2)
     if not args.quick:
         out["panels"] = [_case(1.5, 16, m, 20.0, cache) for m in (2, 8)]
         out["wake"] = [_case(1.5, 16, 4, w, cache) for w in (10.0, 40.0)]
