@@ -48,14 +48,15 @@ _FIELDS = (
 
 
 def outputs_from_row(row: np.ndarray) -> FlightOutputs:
-    """The FlightOutputs of one output row (FlightOutputs.as_row order)."""
-    r = row.tolist()
+    """The FlightOutputs of one output row (FlightOutputs.as_row order); its array fields are
+    disjoint views of one private copy of the row (one copy instead of eight)."""
+    c = row.copy()
+    r = c.tolist()
     return FlightOutputs(
-        time=r[0], position_g=row[1:4].copy(), euler=row[4:7].copy(), rates=row[7:10].copy(),
-        airspeed=r[10], alpha=r[11], sideslip=r[12], tip_deflection=row[13:15].copy(),
-        root_moment=row[15:18].copy(), aero_force_a=row[18:21].copy(), iterations=int(r[21]),
-        root_bending=row[22:24].copy(), tip_acceleration=row[24:26].copy(), load_factor=r[26],
-        coupling_converged=bool(r[27]),
+        time=r[0], position_g=c[1:4], euler=c[4:7], rates=c[7:10], airspeed=r[10], alpha=r[11],
+        sideslip=r[12], tip_deflection=c[13:15], root_moment=c[15:18], aero_force_a=c[18:21],
+        iterations=int(r[21]), root_bending=c[22:24], tip_acceleration=c[24:26],
+        load_factor=r[26], coupling_converged=bool(r[27]),
     )  # fmt: skip
 
 
@@ -273,10 +274,13 @@ class BatchedFlight:
         self._outputs(np.array([i]))
 
     # ---- the step -------------------------------------------------------------------------------
-    def step(self, controls: dict | None = None, thrust=None, active=None) -> BatchOutputs:
+    def step(
+        self, controls: dict | None = None, thrust=None, active=None, outputs: bool = True
+    ) -> BatchOutputs | None:
         """One Δt for the ``active`` members (boolean (N,), default: all not diverged);
         ``controls``: {name: rad, a scalar or one per member}; ``thrust``: N per propeller, a
-        scalar or one per member (None: keep). Inputs are checked before anything changes."""
+        scalar or one per member (None: keep). Inputs are checked before anything changes.
+        ``outputs`` False: return None (the rows are in :attr:`rows`)."""
         act = self._active(active)
         new = self.delta.copy()
         for name, value in (controls or {}).items():
@@ -298,19 +302,19 @@ class BatchedFlight:
         d_ctrl = self.delta - self._trim_ctrl
         gusty = [i for i, g in enumerate(self.gusts) if g is not None and act[i]]
         if not gusty and self.n <= BLAS_BATCH:  # the whole step in one compiled call
-            fk.batch_calm_full(self._P, act, self._split, self.y, self.u, self.a,
-                               self.quat, self.position, self.time, self.x, self.cx, self._force,
-                               d_ctrl, self._rates, self.thrust, self._zero_gust, self._w,
-                               self._iterations, self._zero_wind, self._euler_prev,
-                               self._has_prev, self.rows)  # fmt: skip
-            if self._iterations.min() < 0 or not np.isfinite(self.rows).all():
+            bad = fk.batch_calm_full(self._P, act, self._split, self.y, self.u, self.a,
+                                     self.quat, self.position, self.time, self.x, self.cx,
+                                     self._force, d_ctrl, self._rates, self.thrust,
+                                     self._zero_gust, self._w, self._iterations, self._zero_wind,
+                                     self._euler_prev, self._has_prev, self.rows)  # fmt: skip
+            if bad:
                 failed = act & (self._iterations < 0)
                 for i in np.flatnonzero(act & ~failed & ~np.isfinite(self.rows).all(axis=1)):
                     self._fail(i, f"non-finite flight outputs at t = {self.time[i]:.6g}")
                 for i in np.flatnonzero(failed):
                     self._fail(i, f"modal Newmark step did not converge at t = "
                                   f"{self.time[i] + self.dt:.6g}")  # fmt: skip
-            return self.outputs()
+            return self.outputs() if outputs else None
         if not gusty:
             with limit():  # numba threads as flexgym.threads sets them
                 fk.batch_calm_step_parallel(
@@ -332,7 +336,7 @@ class BatchedFlight:
         for i in np.flatnonzero(failed):
             self._fail(i, f"modal Newmark step did not converge at t = "
                           f"{self.time[i] + self.dt:.6g}")  # fmt: skip
-        return self.outputs()
+        return self.outputs() if outputs else None
 
     def _fail(self, i: int, message: str) -> None:
         self.diverged[i] = True
@@ -487,7 +491,7 @@ class MemberFlight:
         if b.n > 1:
             active = np.zeros(b.n, bool)
             active[i] = True
-        b.step(ctrl, thr, active)
+        b.step(ctrl, thr, active, outputs=False)
         if b.diverged[i]:
             message = b.failures[i]
             b.reset([i])  # a failed step leaves a fresh start, not a frozen member

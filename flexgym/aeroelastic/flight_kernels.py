@@ -400,12 +400,17 @@ def batch_calm_full(P, active, split, y, u, a, quat, pos, time, x, cx, force, d_
                     thrust, gust0, w, iterations, wind, euler_prev, has_prev, rows):  # fmt: skip
     """The whole step of small batches in still air in one call: :func:`batch_calm_step`, the
     aerodynamic product by loops (``split``: SplitMatrix.arrays()) and the output
-    rows; a failed member keeps its state and row (iterations −1)."""
+    rows; a failed member keeps its state and row (iterations −1). Returns how many active
+    members failed or have a non-finite row (0: nothing to report)."""
     batch_calm_step(P, active, y, u, a, quat, pos, cx, d_ctrl, rates, thrust, gust0, w, iterations)
     r, m = x.shape[1], y.shape[1]
     out = np.empty((1, r + 3 + m))
+    bad = 0
     for i in range(active.shape[0]):
-        if not active[i] or iterations[i] < 0:
+        if not active[i]:
+            continue
+        if iterations[i] < 0:
+            bad += 1
             continue
         product_rows(split, x[i : i + 1], w[i : i + 1], out)
         x[i] = out[0, :r]
@@ -416,3 +421,6 @@ def batch_calm_full(P, active, split, y, u, a, quat, pos, time, x, cx, force, d_
                    euler_prev[i], has_prev[i], iterations[i], rows[i])  # fmt: skip
         euler_prev[i] = rows[i, 4:7]
         has_prev[i] = True
+        if not np.all(np.isfinite(rows[i])):
+            bad += 1
+    return bad
