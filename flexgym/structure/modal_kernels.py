@@ -72,9 +72,7 @@ def _rate_matrices(rates, k_stif, k_lin, c_lin, beta, y, u):
                 acc += cr[i, l] * u[l]
             g[i, r] = acc
     if blocks.shape[0] > 0:
-        ye = np.empty(ne)
-        for e in range(ne):
-            ye[e] = y[elastic[e]]
+        ye = y[elastic]  # the elastic coordinates (K(β) has no rigid columns)
         ke = np.zeros((m, ne))
         for p in range(blocks.shape[0]):
             r, s = pairs[p, 0], pairs[p, 1]
@@ -136,9 +134,7 @@ def modal_residual(mass, rates, k_stif, phi_r, f0, q, y, u, a, k_lin, c_lin):
                 acc += cr[i, l] * u[l]
             res[i] += br * acc
     if blocks.shape[0] > 0:
-        ye = np.empty(ne)
-        for e in range(ne):
-            ye[e] = y[elastic[e]]
+        ye = y[elastic]  # the elastic coordinates (K(β) has no rigid columns)
         for p in range(blocks.shape[0]):
             bp = weight[p] * beta[pairs[p, 0]] * beta[pairs[p, 1]]
             kp = blocks[p]
