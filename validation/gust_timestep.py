@@ -23,6 +23,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from hale_common import COUPLING  # noqa: E402
+
 from flexgym import provenance  # noqa: E402
 from flexgym.aero.gusts import OneMinusCosineGust  # noqa: E402
 from flexgym.scenarios.hale import build_simulation  # noqa: E402
@@ -38,7 +40,7 @@ def peak_increment(dt: float, cache: Path) -> dict:
                               front_position=(FRONT, 0.0, 0.0))  # fmt: skip
     wake = int(round(WAKE_LENGTH / (30.0 * dt)))
     sim = build_simulation("modal", sigma=1.5, pdih=0.25, dt=dt, cache_dir=cache,
-                           wake_panels=wake, gust=gust.velocity)  # fmt: skip
+                           wake_panels=wake, gust=gust.velocity, coupling=COUPLING)  # fmt: skip
     o0 = sim.reset()
     t0 = time.perf_counter()
     m = [o0.root_bending[0]]

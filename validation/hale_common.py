@@ -34,6 +34,12 @@ from flexgym.aeroelastic.fidelity import (  # noqa: E402
     structure_integrator,
 )
 
+#: the coupling update every committed nonlinear-UVLM result here was flown with: the plain
+#: block Gauss-Seidel iteration (the library's default is now the quasi-Newton update, which
+#: converges to the same solution with fewer passes; docs/hale.md §3). Kept so that the files
+#: stay what these scripts produce.
+COUPLING = "fixed-point"
+
 N_MODES = 20  # elastic modes of the modal and mean-axes models
 #: σ whose trimmed shape the rigid aircraft keeps (σ → ∞: the undeformed shape, to 1e-4 B)
 RIGID_SIGMA = 5000.0

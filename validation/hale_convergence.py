@@ -21,7 +21,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from hale_common import RESULTS, roll_start, start_provenance
+from hale_common import COUPLING, RESULTS, roll_start, start_provenance
 
 from flexgym.provenance import add_dirty_option
 
@@ -70,7 +70,7 @@ def simulate(dt: float, wake: int, iters: int, t_end: float) -> tuple[np.ndarray
 
     start = roll_start(1.5, 0.25)
     sim = CoupledSimulation(start.aircraft, start.trim, dt=dt, wake_panels=wake,
-                            max_coupling_iterations=iters)  # fmt: skip
+                            max_coupling_iterations=iters, coupling=COUPLING)  # fmt: skip
     sim.reset(initial=start.initial, roll=start.roll)
     from flexgym.structure import ConvergenceError
 

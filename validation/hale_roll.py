@@ -30,6 +30,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 from hale_common import (
+    COUPLING,
     FIGURES,
     RESULTS,
     RIGID_SIGMA,
@@ -107,7 +108,7 @@ def simulate(pdih: float, sigma: float, fidelity: str, t_end: float, dt: float =
     t0 = time.perf_counter()
     integ = make_integrator(ac, tr, fidelity, dt)
     build = time.perf_counter() - t0
-    sim = CoupledSimulation(ac, tr, dt=dt, integrator=integ)
+    sim = CoupledSimulation(ac, tr, dt=dt, integrator=integ, coupling=COUPLING)
     sim.reset(initial=start.initial, roll=start.roll)
     from flexgym.structure import ConvergenceError
 

@@ -27,6 +27,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from hale_common import COUPLING  # noqa: E402
+
 from flexgym import provenance  # noqa: E402
 from flexgym.aero.gusts import OneMinusCosineGust  # noqa: E402
 from flexgym.scenarios.hale import build_simulation  # noqa: E402
@@ -35,6 +37,8 @@ AEROS = ("nonlinear", "linear", "reduced")
 
 
 def _build(aero: str, sigma: float, dt: float, cache: Path, **kw):
+    if aero == "nonlinear":
+        kw["coupling"] = COUPLING
     t0 = time.perf_counter()
     sim = build_simulation("modal", aero=aero, sigma=sigma, pdih=0.25, dt=dt, cache_dir=cache,
                            wake_panels=int(round(1.0 / dt)), **kw)  # fmt: skip

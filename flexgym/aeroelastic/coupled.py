@@ -7,9 +7,16 @@ it, so the wake stays where it was shed, panel length V Δt). Each time step is 
    interface) advances from t_n with the current guess of the aerodynamic vertex forces (held in
    G and mapped onto the nodes with the *current* geometry at every Newton iterate);
 2. the UVLM steps to t_{n+1} on the new lattice (positions and velocities from the structure);
-3. steps 1-2 are repeated from the same t_n (both solvers restored) with under-relaxed forces
-   until the vertex forces change by less than ``coupling_tol`` relative (or
+3. steps 1-2 are repeated from the same t_n (both solvers restored) with updated forces until
+   the vertex forces change by less than ``coupling_tol`` relative (or
    ``max_coupling_iterations`` is reached; 1 gives a staggered, loosely-coupled scheme).
+
+The update (``coupling``): ``"quasi-newton"`` (default) is IQN-ILS with the secant pairs of
+the last ``coupling_reuse`` steps (:mod:`flexgym.aeroelastic.interface_qn`); ``"fixed-point"``
+is the plain block Gauss-Seidel iteration, forces under-relaxed by ``relaxation``. Both stop
+on the same test and converge to the same solution; under a new aileron command every step the
+quasi-Newton update needs 2.9 passes instead of 3.9 and leaves 5-8 times less coupling error
+at the same tolerance (docs/hale.md §3).
 """
 
 from __future__ import annotations
@@ -31,6 +38,7 @@ from flexgym.aeroelastic.flight_io import (
     trim_controls,
     wrap_near,
 )
+from flexgym.aeroelastic.interface_qn import InterfaceQuasiNewton
 from flexgym.aeroelastic.static import combine_loads
 from flexgym.aeroelastic.trim import TrimResult, perturbed_equilibrium, thrust_loads
 from flexgym.constants import GRAVITY
@@ -40,6 +48,10 @@ from flexgym.structure import BeamState, NewmarkIntegrator
 from flexgym.structure.outputs import element_moment_at_node
 
 VelocityField = Callable[[np.ndarray, float], np.ndarray]
+
+
+def _flat(arrays: list[np.ndarray]) -> np.ndarray:
+    return np.concatenate([a.ravel() for a in arrays])
 
 
 def _still_air(points: np.ndarray, t: float) -> np.ndarray:
@@ -101,6 +113,8 @@ OUTPUT_COLUMNS = (
     "root_bending_left tip_acc_right tip_acc_left load_factor coupling_converged"
 ).split()
 
+COUPLING_SCHEMES = ("quasi-newton", "fixed-point")
+
 _KEEP = object()  # reset(): keep the disturbance given at construction
 
 
@@ -124,12 +138,23 @@ class CoupledSimulation:
     max_coupling_iterations: int = 4
     coupling_tol: float = 1e-3
     relaxation: float = 1.0
+    coupling: str = "quasi-newton"
+    coupling_reuse: int = 8
     gravity: float = GRAVITY
     controls: dict = field(default_factory=dict)
     thrust: float | None = None
 
     def __post_init__(self) -> None:
         check_aircraft(self.aircraft)
+        if self.coupling not in COUPLING_SCHEMES:
+            raise ValueError(f"coupling must be one of {COUPLING_SCHEMES}, got {self.coupling!r}")
+        if not (np.isfinite(self.relaxation) and 0.0 < self.relaxation <= 1.0):
+            raise ValueError(f"relaxation must be in (0, 1], got {self.relaxation!r}")
+        self._qn = (
+            InterfaceQuasiNewton(self.coupling_reuse, self.relaxation)
+            if self.coupling == "quasi-newton"
+            else None
+        )
         model = self.aircraft.model
         if self.integrator is None:
             self.integrator = NewmarkIntegrator(model, self.dt, free_flying=True)
@@ -213,6 +238,8 @@ class CoupledSimulation:
         res = self.uvlm.start(x_g, self.u_ext, self.dt, velocities=v_g, from_steady=True)
         self._forces_g = [f.copy() for f in res.forces.vertex]
         self.integrator.initialize(st)
+        if self._qn is not None:
+            self._qn.reset()  # the secant pairs describe the previous flight
         self.aero = res
         self.iterations = 0
         self.converged = True
@@ -235,6 +262,12 @@ class CoupledSimulation:
         iterations = 0
         st = None
         warm = isinstance(integ, NewmarkIntegrator)  # it can restart Newton from the last pass
+        qn = self._qn
+        if qn is not None:
+            qn.start_step()
+            shapes = [f.shape for f in guess]
+            splits = np.cumsum([f.size for f in guess])[:-1]
+            x = _flat(guess)
         for _ in range(self.max_coupling_iterations):
             iterations += 1
             integ.restore(cp)
@@ -250,11 +283,19 @@ class CoupledSimulation:
             new = res.forces.vertex
             num = sum(float(np.abs(a - b).max()) for a, b in zip(new, guess))
             den = max(sum(float(np.abs(a).max()) for a in new), 1e-12)
-            w = self.relaxation
-            guess = [w * a + (1.0 - w) * b for a, b in zip(new, guess)]
             converged = num / den < self.coupling_tol
-            if converged:
+            if qn is not None:
+                qn.observe(x, _flat(new))
+            if converged or iterations == self.max_coupling_iterations:
                 break
+            if qn is None:
+                w = self.relaxation
+                guess = [w * a + (1.0 - w) * b for a, b in zip(new, guess)]
+            else:
+                x = qn.next_iterate()
+                guess = [p.reshape(s) for p, s in zip(np.split(x, splits), shapes)]
+        if qn is not None:
+            qn.end_step()
         self.converged = converged
         self._forces_g = [f.copy() for f in new]
         self.aero: AeroResult = res
