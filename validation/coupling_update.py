@@ -2,8 +2,8 @@
 
 The HALE at the reference discretization (σ = 1.5, pdih = 1/4, 16 elements per semi-span,
 M = 4, 20 wake rows, Δt = 0.05 s), banked 10°, flown for ``--steps`` steps with a new random
-aileron (right and left separately) and elevator command every step, uniform within ±5°, as an
-RL agent's exploration does. Each structure is flown three times on the same commands:
+aileron (right and left separately) and elevator command every step, uniform within ±5° of the
+trim deflections, as an RL agent's exploration does. Each structure is flown three times on the same commands:
 ``fixed-point`` and ``quasi-newton`` at the default tolerance (1e-3, at most 4 passes) and the
 tightly converged reference (fixed point, tolerance 1e-7, at most 40 passes). Reported: mean
 coupling passes per step, steps that ended unconverged, and the largest difference from the
@@ -50,10 +50,11 @@ def fly(structure: str, scheme: str, steps: int, cache: Path) -> dict:
     sim = build_simulation(structure, sigma=1.5, pdih=0.25, dt=0.05, wake_panels=20,
                            cache_dir=cache, **SCHEMES[scheme])  # fmt: skip
     sim.reset(roll=np.deg2rad(10.0))
+    trim = dict(sim.controls)  # the commands are increments on the trim deflections
     rows, passes, unconverged = [], [], 0
     t0 = time.perf_counter()
     for c in commands(steps):
-        o = sim.step(controls=c)
+        o = sim.step(controls={k: trim.get(k, 0.0) + v for k, v in c.items()})
         rows.append(np.r_[o.euler[:2], o.rates, o.tip_deflection, o.root_bending])
         passes.append(o.iterations)
         unconverged += not o.coupling_converged
@@ -70,7 +71,7 @@ def main() -> None:
     args = ap.parse_args()
     prov = provenance.start(ROOT, args.allow_dirty)  # refuse before any work on a dirty tree
     out = {"settings": {"steps": args.steps, "sigma": 1.5, "pdih": 0.25, "dt": 0.05,
-                        "wake_panels": 20, "commands": "uniform ±5° aileron_right, "
+                        "wake_panels": 20, "commands": "trim + uniform ±5° aileron_right, "
                         "aileron_left, elevator, seed 0", "schemes": SCHEMES},
            "outputs": OUTPUTS, "cases": {}}  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
