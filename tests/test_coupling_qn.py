@@ -162,3 +162,23 @@ def test_unknown_coupling_is_refused(hale_sim):
         hale_sim(coupling="newton")
     with pytest.raises(ValueError, match="relaxation"):
         hale_sim(coupling="fixed-point", relaxation=0.0)
+
+
+def test_a_guess_the_structure_cannot_take_falls_back_to_the_plain_update(hale_sim, commands):
+    # a quasi-Newton guess that throws the structure's Newton out (here 10^6 times the forces)
+    # must not fail a step the fixed point would take: the pairs are dropped and the pass is
+    # redone with the last pass's forces
+    sim = hale_sim()
+    qn, calls = sim._qn, []
+    original = qn.next_iterate
+
+    def poisoned():
+        calls.append(1)
+        x = original()
+        return 1e6 * x if len(calls) == 1 else x
+
+    qn.next_iterate = poisoned
+    state, _ = _fly(sim, commands[:4])
+    reference, _ = _fly(hale_sim(coupling="fixed-point"), commands[:4])
+    assert calls and np.all(np.isfinite(state))
+    assert np.allclose(state, reference, rtol=0, atol=1e-2 * np.abs(reference).max())

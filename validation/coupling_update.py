@@ -1,12 +1,12 @@
 """Coupling update: quasi-Newton (IQN-ILS) against the plain fixed point, under RL-like input.
 
-The HALE at the reference discretization (σ = 1.5, pdih = 1/4, 16 elements per semi-span,
-M = 4, 20 wake rows, Δt = 0.05 s), banked 10°, flown for ``--steps`` steps with a new random
-aileron (right and left separately) and elevator command every step, uniform within ±5° of the
-trim deflections, as an RL agent's exploration does. Each structure is flown three times on the same commands:
-``fixed-point`` and ``quasi-newton`` at the default tolerance (1e-3, at most 4 passes) and the
-tightly converged reference (fixed point, tolerance 1e-7, at most 40 passes). Reported: mean
-coupling passes per step, steps that ended unconverged, and the largest difference from the
+The HALE at the reference discretization (σ = 1.5, pdih = 1/4, 16 elements per semi-span, M = 4,
+20 wake rows, Δt = 0.05 s), banked 10°, flown for ``--steps`` steps with a new random aileron
+(right and left separately) and elevator command every step, uniform within ±5° of the trim
+deflections, as an RL agent's exploration does. Each structure is flown three times on the same
+commands: ``fixed-point`` and ``quasi-newton`` at the default tolerance (1e-3, at most 4 passes)
+and the tightly converged reference (fixed point, tolerance 1e-7, at most 40 passes). Reported:
+mean coupling passes per step, steps that ended unconverged, and the largest difference from the
 reference over the run, per output, relative to that output's largest magnitude (the coupling
 error left at the tolerance; the outputs are roll, pitch, body rates, tip deflections, root
 bending moments).

@@ -44,7 +44,7 @@ from flexgym.aeroelastic.trim import TrimResult, perturbed_equilibrium, thrust_l
 from flexgym.constants import GRAVITY
 from flexgym.coupling.aircraft import Aircraft, check_aircraft
 from flexgym.rotations import quaternion_to_euler
-from flexgym.structure import BeamState, NewmarkIntegrator
+from flexgym.structure import BeamState, ConvergenceError, NewmarkIntegrator
 from flexgym.structure.outputs import element_moment_at_node
 
 VelocityField = Callable[[np.ndarray, float], np.ndarray]
@@ -268,13 +268,23 @@ class CoupledSimulation:
             shapes = [f.shape for f in guess]
             splits = np.cumsum([f.size for f in guess])[:-1]
             x = _flat(guess)
+        new = None
         for _ in range(self.max_coupling_iterations):
             iterations += 1
             integ.restore(cp)
             self._forces_g = guess
-            if warm and st is not None:
-                integ.step(guess=st)
-            else:
+            try:
+                integ.step(guess=st) if warm and st is not None else integ.step()
+            except ConvergenceError:
+                if qn is None or new is None:
+                    raise
+                # the quasi-Newton guess left the structure's Newton basin: forget the pairs
+                # and take the plain update (the last pass's forces), as the fixed point would
+                qn.reset()
+                guess = [f.copy() for f in new]
+                x = _flat(guess)
+                integ.restore(cp)
+                self._forces_g = guess
                 integ.step()
             st = integ.state
             uv.restore(snap)
