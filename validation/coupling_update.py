@@ -31,6 +31,7 @@ from flexgym import provenance  # noqa: E402
 from flexgym.scenarios.hale import build_simulation  # noqa: E402
 
 OUT = ROOT / "validation" / "results" / "coupling_update.json"
+HEAD = 10  # steps stored in full for tests/test_replay.py
 OUTPUTS = ("roll", "pitch", "p", "q", "r", "tip_right", "tip_left", "root_bending_right",
            "root_bending_left")  # fmt: skip
 SCHEMES = {
@@ -60,7 +61,8 @@ def fly(structure: str, scheme: str, steps: int, cache: Path) -> dict:
         unconverged += not o.coupling_converged
     wall = time.perf_counter() - t0
     return {"rows": np.array(rows), "passes": float(np.mean(passes)),
-            "unconverged_steps": int(unconverged), "ms_per_step": 1e3 * wall / steps}  # fmt: skip
+            "unconverged_steps": int(unconverged), "ms_per_step": 1e3 * wall / steps,
+            "head_passes": passes[:HEAD]}  # fmt: skip
 
 
 def main() -> None:
@@ -85,6 +87,7 @@ def main() -> None:
                 case[scheme] = {k: v for k, v in run.items() if k != "rows"}
                 case[scheme]["error_vs_reference"] = dict(zip(OUTPUTS, err.tolist()))
                 case[scheme]["max_error_vs_reference"] = float(err.max())
+                case[scheme]["head_rows"] = run["rows"][:HEAD].tolist()
                 print(f"{structure:9s} {scheme:12s} passes {run['passes']:.2f}  "
                       f"unconverged {run['unconverged_steps']:3d}  max error {err.max():.2e}  "
                       f"{run['ms_per_step']:.1f} ms/step")  # fmt: skip
