@@ -46,6 +46,7 @@ from flexgym.coupling.aircraft import Aircraft, check_aircraft
 from flexgym.rotations import quaternion_to_euler
 from flexgym.structure import BeamState, ConvergenceError, NewmarkIntegrator
 from flexgym.structure.outputs import element_moment_at_node
+from flexgym.threads import limited
 
 VelocityField = Callable[[np.ndarray, float], np.ndarray]
 
@@ -247,6 +248,7 @@ class CoupledSimulation:
         return self.outputs()
 
     # ---- one step ----------------------------------------------------------------------------
+    @limited  # one thread-limit entry for all passes (the quasi-Newton QRs included)
     def step(self, controls: dict | None = None, thrust: float | None = None) -> FlightOutputs:
         """Advance one Δt with ``controls`` (rad, by name; the others keep their values) and
         ``thrust`` (N per propeller); inputs are checked before anything is stored."""
