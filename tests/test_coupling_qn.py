@@ -86,6 +86,18 @@ def test_repeated_passes_keep_the_update_finite():
     assert np.allclose(nxt, h)
 
 
+def test_filter_drops_a_column_one_at_a_time():
+    # columns a, a + 1e-8 b, b (newest first, b orthogonal to a): the middle one adds 1e-8 of
+    # its norm to span{a} and is dropped; b is then independent of what is kept, and kept
+    from flexgym.aeroelastic.interface_qn import _filtered_qr
+
+    a, b = np.eye(4)[0], np.eye(4)[1]
+    q, upper, keep = _filtered_qr([a, a + 1e-8 * b, b])
+    assert keep == [0, 2]
+    assert np.allclose(q @ upper, np.column_stack([a, b]))
+    assert np.allclose(q.T @ q, np.eye(2))
+
+
 @pytest.mark.parametrize(
     "kwargs, word",
     [({"reuse": -1}, "reuse"), ({"reuse": 1.5}, "reuse"), ({"first_relaxation": 0.0},
@@ -172,13 +184,17 @@ def test_a_guess_the_structure_cannot_take_falls_back_to_the_plain_update(hale_s
     qn, calls = sim._qn, []
     original = qn.next_iterate
 
-    def poisoned():
-        calls.append(1)
+    def poisoned():  # the first update shaped by secant pairs goes wrong
         x = original()
-        return 1e6 * x if len(calls) == 1 else x
+        if qn.used_pairs and not calls:
+            calls.append(1)
+            return 1e6 * x
+        return x
 
     qn.next_iterate = poisoned
     state, _ = _fly(sim, commands[:4])
     reference, _ = _fly(hale_sim(coupling="fixed-point"), commands[:4])
-    assert calls and np.all(np.isfinite(state))
-    assert np.allclose(state, reference, rtol=0, atol=1e-2 * np.abs(reference).max())
+    assert sim.coupling_fallbacks >= 1 and np.all(np.isfinite(state))
+    # the same flight to the coupling tolerance (test above: 1e-2 of each output's scale)
+    err = np.abs(state - reference).max(axis=0) / np.abs(reference).max(axis=0)
+    assert err.max() < 1e-2, err

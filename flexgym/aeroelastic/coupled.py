@@ -149,8 +149,8 @@ class CoupledSimulation:
         check_aircraft(self.aircraft)
         if self.coupling not in COUPLING_SCHEMES:
             raise ValueError(f"coupling must be one of {COUPLING_SCHEMES}, got {self.coupling!r}")
-        if not (np.isfinite(self.relaxation) and 0.0 < self.relaxation <= 1.0):
-            raise ValueError(f"relaxation must be in (0, 1], got {self.relaxation!r}")
+        if not (np.isfinite(self.relaxation) and 0.0 < self.relaxation < 2.0):
+            raise ValueError(f"relaxation must be in (0, 2), got {self.relaxation!r}")
         self._qn = (
             InterfaceQuasiNewton(self.coupling_reuse, self.relaxation)
             if self.coupling == "quasi-newton"
@@ -173,6 +173,7 @@ class CoupledSimulation:
         self._root_elements = [root_element(self.aircraft, w) for w in ("right_wing", "left_wing")]
         self._euler_prev: np.ndarray | None = None
         self.converged = True
+        self.coupling_fallbacks = 0  # quasi-Newton guesses the structure could not take
 
     # ---- geometry in G -----------------------------------------------------------------------
     def _lattice_g(self, st: BeamState):
@@ -278,13 +279,14 @@ class CoupledSimulation:
             try:
                 integ.step(guess=st) if warm and st is not None else integ.step()
             except ConvergenceError:
-                if qn is None or new is None:
+                if qn is None or not qn.used_pairs:
                     raise
                 # the quasi-Newton guess left the structure's Newton basin: forget the pairs
-                # and take the plain update (the last pass's forces), as the fixed point would
+                # and take the plain update, as the fixed point would
+                x = qn.plain_iterate()
                 qn.reset()
-                guess = [f.copy() for f in new]
-                x = _flat(guess)
+                self.coupling_fallbacks += 1
+                guess = [p.reshape(s) for p, s in zip(np.split(x, splits), shapes)]
                 integ.restore(cp)
                 self._forces_g = guess
                 integ.step()

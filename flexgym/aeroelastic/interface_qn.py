@@ -23,12 +23,12 @@ plain iteration's; only the number of passes (and the error left at the same tol
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
 __all__ = ["InterfaceQuasiNewton"]
 
-#: a column is kept only if its part orthogonal to the newer columns is at least this fraction
-#: of its norm (QR1 filter of Haelterman et al. 2016); smaller ones make the least squares
-#: ill-conditioned
+#: a column is kept only if its part orthogonal to the newer kept columns is at least this
+#: fraction of its norm (:func:`_filtered_qr`); smaller ones make the least squares ill-conditioned
 FILTER = 1e-6
 
 
@@ -47,8 +47,8 @@ class InterfaceQuasiNewton:
                  max_columns: int = 100) -> None:  # fmt: skip
         if not (isinstance(reuse, (int, np.integer)) and reuse >= 0):
             raise ValueError(f"reuse must be an integer >= 0, got {reuse!r}")
-        if not (np.isfinite(first_relaxation) and 0.0 < first_relaxation <= 1.0):
-            raise ValueError(f"first_relaxation must be in (0, 1], got {first_relaxation!r}")
+        if not (np.isfinite(first_relaxation) and 0.0 < first_relaxation < 2.0):
+            raise ValueError(f"first_relaxation must be in (0, 2), got {first_relaxation!r}")
         if not (isinstance(max_columns, (int, np.integer)) and max_columns >= 1):
             raise ValueError(f"max_columns must be an integer >= 1, got {max_columns!r}")
         self.reuse = int(reuse)
@@ -67,9 +67,11 @@ class InterfaceQuasiNewton:
         self._prev: tuple[np.ndarray, np.ndarray] | None = None  # (r, h) of the last pass
         self._prev_norm = np.inf
         self._plain = False
+        self.used_pairs = False
 
     def end_step(self) -> None:
-        if self._dr and self.reuse:
+        # a step that fell back to the plain iteration ended among noisy pairs: not kept
+        if self._dr and self.reuse and not self._plain:
             self._old.insert(0, (self._dr, self._dh))
             del self._old[self.reuse :]
         self.start_step()
@@ -102,37 +104,57 @@ class InterfaceQuasiNewton:
         self._prev, self._prev_norm = (r, h), norm
 
     def next_iterate(self) -> np.ndarray:
-        """The iterate after the last observed pass."""
+        """The iterate after the last observed pass (``used_pairs`` says whether secant pairs
+        shaped it or it is the plain relaxation step)."""
         if self._prev is None:
             raise RuntimeError("observe() a pass before asking for the next iterate")
+        self.used_pairs = False
         r, h = self._prev
-        x = h - r
         dr = self._dr + [c for cols, _ in self._old for c in cols]
         dh = self._dh + [c for _, cols in self._old for c in cols]
         if not dr or self._plain:
-            return x + self.first_relaxation * r
+            return self.plain_iterate()
         cap = min(self.max_columns, r.size)  # more columns than unknowns are dependent
-        dr, dh = dr[:cap], dh[:cap]
-        v, w = _filtered(np.column_stack(dr), np.column_stack(dh))
-        if v.shape[1] == 0:
-            return x + self.first_relaxation * r
-        q, upper = np.linalg.qr(v)
-        c = np.linalg.solve(upper, -(q.T @ r))
-        x_next = h + w @ c
+        q, upper, keep = _filtered_qr(dr[:cap])
+        if not keep:
+            return self.plain_iterate()
+        c = solve_triangular(upper, -(q.T @ r))
+        x_next = h + np.column_stack([dh[i] for i in keep]) @ c
         if not np.all(np.isfinite(x_next)):  # never hand a NaN to the solvers: plain step
             self._old.clear()
-            return x + self.first_relaxation * r
+            return self.plain_iterate()
+        self.used_pairs = True
         return x_next
 
+    def plain_iterate(self) -> np.ndarray:
+        """x + ω r after the last observed pass: the plain (under-relaxed) iteration."""
+        r, h = self._prev
+        return h - r + self.first_relaxation * r
 
-def _filtered(v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Drop the columns of ``v`` (and ``w``) whose part orthogonal to the columns before them
-    is below ``FILTER`` of their norm; the first column is the newest."""
-    while v.shape[1]:
-        upper = np.linalg.qr(v, mode="r")
-        size = np.linalg.norm(v, axis=0)
-        keep = np.abs(np.diag(upper)) > FILTER * size
-        if keep.all():
-            return v, w
-        v, w = v[:, keep], w[:, keep]
-    return v, w
+
+def _filtered_qr(columns: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """QR of the columns kept by the filter, taken one at a time, newest first: a column is
+    dropped when its part orthogonal to the columns already kept is below ``FILTER`` of its
+    norm (Haelterman et al. 2016, QR2 filter). Returns Q (n x k), R (k x k) and the kept
+    indices. Gram-Schmidt against the kept columns, twice ("twice is enough", Giraud et al.
+    2005), so that Q stays orthonormal to round-off."""
+    n, m = columns[0].size, len(columns)
+    q, upper, keep = np.empty((n, m)), np.zeros((m, m)), []
+    for i, col in enumerate(columns):
+        size = float(np.linalg.norm(col))
+        if not (size > 0.0 and np.isfinite(size)):
+            continue
+        k = len(keep)
+        rest, proj = col.copy(), np.zeros(k)
+        for _ in range(2):
+            step = q[:, :k].T @ rest
+            rest -= q[:, :k] @ step
+            proj += step
+        left = float(np.linalg.norm(rest))
+        if left <= FILTER * size:
+            continue
+        q[:, k] = rest / left
+        upper[:k, k], upper[k, k] = proj, left
+        keep.append(i)
+    k = len(keep)
+    return q[:, :k], upper[:k, :k], keep
