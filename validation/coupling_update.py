@@ -11,6 +11,10 @@ reference over the run, per output, relative to that output's largest magnitude 
 error left at the tolerance; the outputs are roll, pitch, body rates, tip deflections, root
 bending moments).
 
+Second study (``nonlinear_sensitivity``): the nonlinear beam for 60 steps, the same commands,
+converged to 1e-9 (up to 60 passes), to 1e-7, and by the quasi-Newton update to 1e-5, compared
+with the 1e-9 run: how far apart tightly converged solutions of this structure drift.
+
 Writes validation/results/coupling_update.json. Run: ``python validation/coupling_update.py``.
 """
 
@@ -39,6 +43,14 @@ SCHEMES = {
     "quasi-newton": {"coupling": "quasi-newton"},
     "reference": {"coupling": "fixed-point", "coupling_tol": 1e-7, "max_coupling_iterations": 40},
 }
+#: the nonlinear beam's sensitivity: how far apart tightly converged runs are over a short run
+#: (compared with the tightest, "tight-1e-9")
+SENSITIVITY = {
+    "tight-1e-9": {"coupling": "fixed-point", "coupling_tol": 1e-9, "max_coupling_iterations": 60},
+    "reference": SCHEMES["reference"],
+    "quasi-newton-1e-5": {"coupling": "quasi-newton", "coupling_tol": 1e-5},
+}
+SENSITIVITY_STEPS = 60
 
 
 def commands(steps: int, seed: int = 0) -> list[dict[str, float]]:
@@ -47,9 +59,9 @@ def commands(steps: int, seed: int = 0) -> list[dict[str, float]]:
     return [dict(zip(names, np.deg2rad(row))) for row in rng.uniform(-5, 5, (steps, 3))]
 
 
-def fly(structure: str, scheme: str, steps: int, cache: Path) -> dict:
+def fly(structure: str, scheme: str, steps: int, cache: Path, schemes: dict = SCHEMES) -> dict:
     sim = build_simulation(structure, sigma=1.5, pdih=0.25, dt=0.05, wake_panels=20,
-                           cache_dir=cache, **SCHEMES[scheme])  # fmt: skip
+                           cache_dir=cache, **schemes[scheme])  # fmt: skip
     sim.reset(roll=np.deg2rad(10.0))
     trim = dict(sim.controls)  # the commands are increments on the trim deflections
     rows, passes, unconverged = [], [], 0
@@ -63,6 +75,23 @@ def fly(structure: str, scheme: str, steps: int, cache: Path) -> dict:
     return {"rows": np.array(rows), "passes": float(np.mean(passes)),
             "unconverged_steps": int(unconverged), "ms_per_step": 1e3 * wall / steps,
             "head_passes": passes[:HEAD]}  # fmt: skip
+
+
+def compare(runs: dict, reference: str, structure: str) -> dict:
+    """Per run: passes, unconverged steps, time, and the error against ``reference``."""
+    ref = runs[reference]["rows"]
+    scale = np.maximum(np.abs(ref).max(axis=0), 1e-12)
+    case = {}
+    for scheme, run in runs.items():
+        err = np.abs(run["rows"] - ref).max(axis=0) / scale
+        case[scheme] = {k: v for k, v in run.items() if k != "rows"}
+        case[scheme]["error_vs_reference"] = dict(zip(OUTPUTS, err.tolist()))
+        case[scheme]["max_error_vs_reference"] = float(err.max())
+        case[scheme]["head_rows"] = run["rows"][:HEAD].tolist()
+        print(f"{structure:9s} {scheme:17s} passes {run['passes']:.2f}  "
+              f"unconverged {run['unconverged_steps']:3d}  max error {err.max():.2e}  "
+              f"{run['ms_per_step']:.1f} ms/step")  # fmt: skip
+    return case
 
 
 def main() -> None:
@@ -79,19 +108,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for structure in args.structures:
             runs = {s: fly(structure, s, args.steps, Path(tmp)) for s in SCHEMES}
-            ref = runs["reference"]["rows"]
-            scale = np.maximum(np.abs(ref).max(axis=0), 1e-12)
-            case = {}
-            for scheme, run in runs.items():
-                err = np.abs(run["rows"] - ref).max(axis=0) / scale
-                case[scheme] = {k: v for k, v in run.items() if k != "rows"}
-                case[scheme]["error_vs_reference"] = dict(zip(OUTPUTS, err.tolist()))
-                case[scheme]["max_error_vs_reference"] = float(err.max())
-                case[scheme]["head_rows"] = run["rows"][:HEAD].tolist()
-                print(f"{structure:9s} {scheme:12s} passes {run['passes']:.2f}  "
-                      f"unconverged {run['unconverged_steps']:3d}  max error {err.max():.2e}  "
-                      f"{run['ms_per_step']:.1f} ms/step")  # fmt: skip
-            out["cases"][structure] = case
+            out["cases"][structure] = compare(runs, "reference", structure)
+        runs = {s: fly("nonlinear", s, SENSITIVITY_STEPS, Path(tmp), SENSITIVITY)
+                for s in SENSITIVITY}  # fmt: skip
+        out["nonlinear_sensitivity"] = {"steps": SENSITIVITY_STEPS, "schemes": SENSITIVITY,
+                                        **compare(runs, "tight-1e-9", "nonlinear")}  # fmt: skip
     prov.write_json(OUT, out)
     print(f"wrote {OUT.relative_to(ROOT)}")
 
