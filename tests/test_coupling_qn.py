@@ -174,6 +174,8 @@ def test_unknown_coupling_is_refused(hale_sim):
         hale_sim(coupling="newton")
     with pytest.raises(ValueError, match="relaxation"):
         hale_sim(coupling="fixed-point", relaxation=0.0)
+    with pytest.raises(ValueError, match="coupling_reuse"):
+        hale_sim(coupling_reuse=-1)
 
 
 def test_a_guess_the_structure_cannot_take_falls_back_to_the_plain_update(hale_sim, commands):

@@ -149,6 +149,8 @@ class CoupledSimulation:
         check_aircraft(self.aircraft)
         if self.coupling not in COUPLING_SCHEMES:
             raise ValueError(f"coupling must be one of {COUPLING_SCHEMES}, got {self.coupling!r}")
+        if not (isinstance(self.coupling_reuse, (int, np.integer)) and self.coupling_reuse >= 0):
+            raise ValueError(f"coupling_reuse must be an integer >= 0, got {self.coupling_reuse!r}")
         if not (np.isfinite(self.relaxation) and 0.0 < self.relaxation < 2.0):
             raise ValueError(f"relaxation must be in (0, 2), got {self.relaxation!r}")
         self._qn = (
