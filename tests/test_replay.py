@@ -199,6 +199,21 @@ def test_gust_timestep_coarsest_step_replays(tmp_path):
         assert run[key] == pytest.approx(stored[key], rel=RTOL), key
 
 
+# ---- coupling update (validation/coupling_update.py) ------------------------------------------
+@pytest.mark.parametrize("scheme", ["fixed-point", "quasi-newton"])
+def test_coupling_update_first_steps_replay(scheme, tmp_path):
+    # the modal case's first steps, outputs and pass counts (the quasi-Newton run's first
+    # steps already use the pairs of the steps before)
+    import coupling_update
+
+    stored = json.loads((RESULTS / "coupling_update.json").read_text())["cases"]["modal"][scheme]
+    run = coupling_update.fly("modal", scheme, coupling_update.HEAD, tmp_path)
+    _assert_same(run["rows"], np.array(stored["head_rows"]), list(coupling_update.OUTPUTS),
+                 set(), scheme)  # fmt: skip
+    # a pass count may differ by one in one step (a convergence test met by a round-off margin)
+    assert sum(abs(a - b) for a, b in zip(run["head_passes"], stored["head_passes"])) <= 1
+
+
 # ---- beam statics (validation/beam_static.py) --------------------------------------------------
 def test_beam_static_bathe_bolourchi_replays():
     import beam_static
