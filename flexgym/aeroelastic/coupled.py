@@ -15,8 +15,8 @@ The update (``coupling``): ``"quasi-newton"`` (default) is IQN-ILS with the seca
 the last ``coupling_reuse`` steps (:mod:`flexgym.aeroelastic.interface_qn`); ``"fixed-point"``
 is the plain block Gauss-Seidel iteration, forces under-relaxed by ``relaxation``. Both stop
 on the same test and converge to the same solution; under a new aileron command every step the
-quasi-Newton update needs 2.9 passes instead of 3.9 and leaves 5-8 times less coupling error
-at the same tolerance (docs/hale.md §3).
+quasi-Newton update needs 2.9 passes instead of 4.0 and, with the modal structure, leaves 6.6
+times less coupling error at the same tolerance (docs/hale.md §3.1).
 """
 
 from __future__ import annotations
@@ -53,6 +53,12 @@ VelocityField = Callable[[np.ndarray, float], np.ndarray]
 
 def _flat(arrays: list[np.ndarray]) -> np.ndarray:
     return np.concatenate([a.ravel() for a in arrays])
+
+
+def _unflat(x: np.ndarray, like: list[np.ndarray]) -> list[np.ndarray]:
+    """``x`` (from :func:`_flat`) back into arrays shaped as ``like`` (views of ``x``)."""
+    splits = np.cumsum([a.size for a in like])[:-1]
+    return [p.reshape(a.shape) for p, a in zip(np.split(x, splits), like)]
 
 
 def _still_air(points: np.ndarray, t: float) -> np.ndarray:
@@ -270,10 +276,6 @@ class CoupledSimulation:
         qn = self._qn
         if qn is not None:
             qn.start_step()
-            shapes = [f.shape for f in guess]
-            splits = np.cumsum([f.size for f in guess])[:-1]
-            x = _flat(guess)
-        new = None
         for _ in range(self.max_coupling_iterations):
             iterations += 1
             integ.restore(cp)
@@ -285,10 +287,9 @@ class CoupledSimulation:
                     raise
                 # the quasi-Newton guess left the structure's Newton basin: forget the pairs
                 # and take the plain update, as the fixed point would
-                x = qn.plain_iterate()
+                guess = _unflat(qn.plain_iterate(), guess)
                 qn.reset()
                 self.coupling_fallbacks += 1
-                guess = [p.reshape(s) for p, s in zip(np.split(x, splits), shapes)]
                 integ.restore(cp)
                 self._forces_g = guess
                 integ.step()
@@ -301,15 +302,14 @@ class CoupledSimulation:
             den = max(sum(float(np.abs(a).max()) for a in new), 1e-12)
             converged = num / den < self.coupling_tol
             if qn is not None:
-                qn.observe(x, _flat(new))
+                qn.observe(_flat(guess), _flat(new))
             if converged or iterations == self.max_coupling_iterations:
                 break
             if qn is None:
                 w = self.relaxation
                 guess = [w * a + (1.0 - w) * b for a, b in zip(new, guess)]
             else:
-                x = qn.next_iterate()
-                guess = [p.reshape(s) for p, s in zip(np.split(x, splits), shapes)]
+                guess = _unflat(qn.next_iterate(), guess)
         if qn is not None:
             qn.end_step()
         self.converged = converged
