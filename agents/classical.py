@@ -10,7 +10,11 @@ all observed). The elevator stays at trim.
 Gust load alleviation: a static output feedback of the measured wing-root bending-moment
 increment (mean of both strain gauges, observation 5-6) to the two outboard flaps moved together
 (symmetric: trailing edge up unloads the outer wing when the root moment rises), with its gain
-chosen on the fast fidelity by flying a set of design gusts (``design_root_moment_gain``).
+chosen on the fast fidelity by flying a set of design gusts (``design_root_moment_gain``); and
+a fixed-structure static output feedback of several sensors (α vane, root moment, load factor,
+tip acceleration to the flaps; pitch rate and attitude to the elevator) with its six gains
+tuned by Nelder-Mead on the same design gusts under the same damping requirement
+(``tune_output_feedback``).
 """
 
 from __future__ import annotations
@@ -235,3 +239,75 @@ def design_root_moment_gain(
             "fidelity": fidelity,
         },
     )
+
+
+#: observations read by the tuned GLA law: n_z, q, θ, α, ΔM_right, ΔM_left, tip acc. right, left
+TUNED_OBS = (0, 1, 3, 4, 5, 6, 7, 8)
+#: its gains, in order: (flaps) k_M on mean ΔM, k_α, k_n, k_acc on mean tip acceleration;
+#: (elevator) k_q, k_θ
+TUNED_GAINS = ("k_M", "k_alpha", "k_n", "k_acc", "k_q", "k_theta")
+
+
+def output_feedback(gains, info: dict | None = None) -> LinearFeedback:
+    """The tuned GLA law's structure: both flaps a_f = −(k_M mean ΔM + k_α α + k_n Δn_z +
+    k_acc mean a_tip), elevator a_e = −(k_q q + k_θ Δθ), all in observation units."""
+    k_m, k_a, k_n, k_acc, k_q, k_t = (float(g) for g in gains)
+    flap = [k_n, 0.0, 0.0, k_a, 0.5 * k_m, 0.5 * k_m, 0.5 * k_acc, 0.5 * k_acc]
+    elevator = [0.0, k_q, k_t, 0.0, 0.0, 0.0, 0.0, 0.0]
+    return LinearFeedback([flap, flap, elevator], list(TUNED_OBS), [0, 1, 2],
+                          info=info or dict(zip(TUNED_GAINS, map(float, gains))))  # fmt: skip
+
+
+def tune_output_feedback(
+    start=(0.5, 0.0, 0.0, 0.0, 0.0, 0.0),
+    fidelity: str = "modal-linear",
+    max_evaluations: int = 600,
+    **env_kwargs,
+) -> LinearFeedback:
+    """The six gains of :func:`output_feedback` that maximize the mean peak-ΔM_root reduction
+    over ``DESIGN_GUSTS`` at the design fidelity, by Nelder-Mead (scipy) from ``start`` (the
+    shipped root-moment law), under the damping requirement of ``design_root_moment_gain``
+    (ringing at most half the open loop's, no departure) as a penalty. Why not H2/LQG: the
+    peak of a 1-cos gust response is not a quadratic cost, and the task's observations are the
+    only measurements an RL policy gets, so the comparison stays like for like."""
+    from scipy.optimize import minimize
+
+    env = gym.make(GLA_ID, **fidelity_kwargs(fidelity), **env_kwargs)
+    open_runs = [fly_gla(env, open_loop_law(), gust) for gust in DESIGN_GUSTS]
+    open_peaks = [r["peak_root_bending_increment"] for r in open_runs]
+    limit = 0.5 * max(r["late_increment"] / p for r, p in zip(open_runs, open_peaks, strict=True))
+    history = []
+
+    def score(gains) -> float:
+        runs = [fly_gla(env, output_feedback(gains), gust) for gust in DESIGN_GUSTS]
+        reductions = [1.0 - r["peak_root_bending_increment"] / p
+                      for r, p in zip(runs, open_peaks, strict=True)]  # fmt: skip
+        ringing = max(r["late_increment"] / p for r, p in zip(runs, open_peaks, strict=True))
+        departures = sum(r["termination"] is not None for r in runs)
+        ok = departures == 0 and ringing <= limit
+        history.append({"gains": [float(g) for g in gains], "ok": ok, "ringing": float(ringing),
+                        "mean_reduction": float(np.mean(reductions)),
+                        "effort": float(np.mean([r["effort"] for r in runs]))})  # fmt: skip
+        return -float(np.mean(reductions)) + 10.0 * (max(0.0, ringing - limit) + departures)
+
+    options = {"maxfev": max_evaluations, "initial_simplex": _simplex(start)}
+    result = minimize(score, np.asarray(start, float), method="Nelder-Mead", options=options)
+    env.close()
+    best = max((h for h in history if h["ok"]), key=lambda h: h["mean_reduction"])
+    info = {**dict(zip(TUNED_GAINS, best["gains"])), "mean_reduction": best["mean_reduction"],
+            "ringing": best["ringing"], "ringing_limit": float(limit), "effort": best["effort"],
+            "evaluations": len(history), "optimizer_message": str(result.message),
+            "design_gusts": DESIGN_GUSTS, "fidelity": fidelity, "start": list(start)}  # fmt: skip
+    return output_feedback(best["gains"], info=info)
+
+
+def open_loop_law() -> LinearFeedback:
+    """Controls at trim, as a LinearFeedback (zero gains)."""
+    return output_feedback(np.zeros(len(TUNED_GAINS)))
+
+
+def _simplex(start) -> np.ndarray:
+    """Nelder-Mead's first simplex: ``start`` and one step of 0.25 (observation units per unit
+    deflection, half the root-moment gain) along each gain."""
+    x0 = np.asarray(start, float)
+    return np.vstack([x0, x0 + 0.25 * np.eye(x0.size)])

@@ -102,8 +102,11 @@ def roll_metrics(times: np.ndarray, roll: np.ndarray, termination: str | None) -
 
 
 def controllers(env_id: str, names: list[str] | None = None) -> dict[str, dict]:
-    """name -> {seed label -> policy}: open-loop, the classical design, each RL group."""
-    out = {"open-loop": {"-": open_loop()}, _classical_name(env_id): {"-": None}}
+    """name -> {seed label -> policy}: open-loop, the classical designs (``None``: loaded in the
+    cell), each RL group."""
+    from agents.policies import CLASSICAL
+
+    out = {"open-loop": {"-": open_loop()}, **{name: {"-": None} for name in CLASSICAL[env_id]}}
     for run, folder in rl_runs(env_id).items():
         group, seed = run.rsplit("-seed", 1)
         out.setdefault(group, {})[seed] = folder
@@ -112,12 +115,6 @@ def controllers(env_id: str, names: list[str] | None = None) -> dict[str, dict]:
         if not out:
             raise ValueError(f"none of the controllers {names} exists for {env_id}")
     return out
-
-
-def _classical_name(env_id: str) -> str:
-    from agents.policies import CLASSICAL
-
-    return CLASSICAL[env_id]
 
 
 def evaluate_cell(
@@ -145,7 +142,7 @@ def evaluate_cell(
         if len(flown) == episodes:
             continue
         if member is None:
-            policy = classical_policy(env_id)
+            policy = classical_policy(env_id, name)
         elif isinstance(member, Path):
             policy = RLPolicy(member)
         else:

@@ -16,15 +16,22 @@ from agents.classical import (
     LinearFeedback,
     design_roll_lqr,
     design_root_moment_gain,
+    tune_output_feedback,
 )
 from agents.fidelities import env_folder
 
 Policy = Callable[[np.ndarray], np.ndarray]
 TRAINED = Path(__file__).resolve().parent / "trained"
-#: the classical design of each task and the study settings it was designed at
-CLASSICAL = {ROLL_ID: "lqr", GLA_ID: "root-moment"}
 #: env kwargs of the whole study per task, on top of the fidelity (see train_all.sh)
 STUDY_KWARGS: dict[str, dict] = {ROLL_ID: {}, GLA_ID: {"dt": 0.05, "action_repeat": 1}}
+#: the classical designs of each task: name -> designer (run at the study settings)
+CLASSICAL: dict[str, dict[str, Callable[[], LinearFeedback]]] = {
+    ROLL_ID: {"lqr": design_roll_lqr},
+    GLA_ID: {
+        "root-moment": lambda: design_root_moment_gain(**STUDY_KWARGS[GLA_ID]),
+        "tuned-feedback": lambda: tune_output_feedback(**STUDY_KWARGS[GLA_ID]),
+    },
+}
 
 
 def open_loop(action_dim: int = 3) -> Policy:
@@ -32,15 +39,20 @@ def open_loop(action_dim: int = 3) -> Policy:
     return lambda obs: np.zeros(action_dim, dtype=np.float32)
 
 
-def classical_policy(env_id: str, trained: Path = TRAINED, redesign: bool = False) -> Policy:
-    """The task's classical design, read from ``trained/<env>/classical/<name>.json`` or
-    designed on the fast fidelity (and written there) when absent or ``redesign``."""
-    path = trained / env_folder(env_id) / "classical" / f"{CLASSICAL[env_id]}.json"
+def classical_policy(
+    env_id: str, name: str | None = None, trained: Path = TRAINED, redesign: bool = False
+) -> Policy:
+    """A classical design of the task (``name``; default: its first, the LQR or the root-moment
+    law), read from ``trained/<env>/classical/<name>.json`` or designed on the fast fidelity
+    (and written there) when absent or ``redesign``."""
+    designs = CLASSICAL[env_id]
+    name = name or next(iter(designs))
+    if name not in designs:
+        raise ValueError(f"no classical design {name!r} for {env_id}; known: {sorted(designs)}")
+    path = trained / env_folder(env_id) / "classical" / f"{name}.json"
     if path.exists() and not redesign:
         return LinearFeedback.load(path)
-    policy = (
-        design_roll_lqr() if env_id == ROLL_ID else design_root_moment_gain(**STUDY_KWARGS[GLA_ID])
-    )
+    policy = designs[name]()
     path.parent.mkdir(parents=True, exist_ok=True)
     policy.save(path)
     return policy

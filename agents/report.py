@@ -152,7 +152,7 @@ def _fidelities(summaries) -> list[str]:
 
 def _controllers(rows) -> list[str]:
     names = list(dict.fromkeys(s["controller"] for s in rows))
-    order = {"open-loop": 0, "lqr": 1, "root-moment": 1}
+    order = {"open-loop": 0, "lqr": 1, "root-moment": 1, "tuned-feedback": 1}
     return sorted(names, key=lambda n: (order.get(n, 2), n))
 
 
