@@ -83,7 +83,13 @@ def _stored_cell(task: str, controller: str) -> dict:
 
 
 @pytest.mark.parametrize(
-    "task,controller", [("roll", "ppo-modal-linear"), ("gla", "sac-modal-linear")]
+    "task,controller",
+    [
+        ("roll", "ppo-modal-linear"),
+        ("gla", "sac-modal-linear"),
+        ("roll", "ppo-modal-reduced"),
+        ("gla", "ppo-modal-reduced"),
+    ],
 )
 def test_shipped_policy_reproduces_stored_metrics(task, controller, tmp_path):
     """Seed 0 of a shipped policy, flown on the first two stored evaluation seeds, reproduces
@@ -124,6 +130,45 @@ def test_lqr_levels_the_wings():
         assert info["termination"] is None
         final[name] = abs(info["roll_deg"])
     assert final["lqr"] < 1.0 and final["open"] > 3.0, final
+
+
+def test_tuned_gust_feedback_signs():
+    """The tuned load-alleviation law's structure (agents.classical.output_feedback): a root
+    moment above trim (k_M > 0) moves both flaps trailing edge up (a < 0, the env's sign table),
+    a nose-up pitch rate with k_q > 0 moves the elevator trailing edge up, other sensors are
+    ignored."""
+    from agents.classical import output_feedback
+
+    obs = np.zeros(13)
+    obs[[5, 6]] = 0.5  # both root moments 5 % of the trim moment above it
+    np.testing.assert_allclose(output_feedback([1, 0, 0, 0, 0, 0])(obs), [-0.5, -0.5, 0.0])
+    obs = np.zeros(13)
+    obs[1] = 0.2  # pitch rate 2 deg/s nose up
+    obs[[2, 9, 10, 11, 12]] = 1.0  # roll, airspeed and the previous action: not read
+    np.testing.assert_allclose(output_feedback([0, 0, 0, 0, 1, 0])(obs), [0.0, 0.0, -0.2])
+
+
+def test_tuned_gust_feedback_replays_its_design(tmp_path):
+    """The shipped tuned law, flown on the four design gusts at the design fidelity with a model
+    built afresh, reproduces the design's recorded mean peak reduction (1e-9 relative: the
+    model cache moves the last bits, see test_shipped_policy_reproduces_stored_metrics) and
+    meets its damping requirement (ringing at most half the open loop's)."""
+    from agents.classical import DESIGN_GUSTS, fly_gla, open_loop_law
+
+    law = classical_policy(GLA_ID, "tuned-feedback")
+    env = gym.make(GLA_ID, structure="modal", aero="linear", dt=0.05, action_repeat=1,
+                   cache_dir=tmp_path)  # fmt: skip
+    reductions, ringing = [], []
+    for gust in DESIGN_GUSTS:
+        peak0 = fly_gla(env, open_loop_law(), gust)["peak_root_bending_increment"]
+        run = fly_gla(env, law, gust)
+        reductions.append(1.0 - run["peak_root_bending_increment"] / peak0)
+        ringing.append(run["late_increment"] / peak0)
+    assert np.mean(reductions) == pytest.approx(law.info["mean_reduction"], rel=1e-9)
+    assert max(ringing) <= law.info["ringing_limit"]
+    # every design gust alleviated (measured: 0.40 for the 10 m gust, 0.80-0.87 for the longer
+    # ones), on average far more than the root-moment law's 0.277 on the same gusts
+    assert min(reductions) > 0.3 and np.mean(reductions) > 0.5, reductions
 
 
 def test_demo_main_job(tmp_path, capsys):
