@@ -1,8 +1,9 @@
 """The main job: a shipped policy flying roll recovery next to the LQR and the open loop.
 
 ``python -m agents.demo`` flies one medium-difficulty roll-recovery episode (evaluation seed
-1000) at the fast fidelity the policies were trained at (modal structure, linear aerodynamics;
-``--fidelity modal-nonlinear`` flies the nonlinear UVLM instead, ~20x slower), prints each
+1000) at the fast fidelity (modal structure, linear aerodynamics; the policy was trained on its
+balanced truncation, ``modal-reduced``; ``--fidelity modal-nonlinear`` flies the nonlinear UVLM
+instead, ~20x slower), prints each
 controller's metrics and saves ``results/demo_roll.png`` (roll angle against time). For an
 animation: ``flexgym rollout flexgym/RollRecovery-v0 --gif results/roll.gif``.
 """
@@ -19,8 +20,9 @@ from agents.evaluate import make_env, run_episode
 from agents.policies import TRAINED, RLPolicy, classical_policy, open_loop
 
 #: the best shipped roll policy of the study (docs/agents.md: recovers within 15 s in every
-#: evaluation episode)
-BEST_POLICY = TRAINED / "flexgym-RollRecovery-v0" / "sac-modal-linear-seed1"
+#: evaluation episode at the fast fidelities, with less than half the LQR's control effort)
+BEST_POLICY = TRAINED / "flexgym-RollRecovery-v0" / "ppo-modal-reduced-seed2"
+POLICY_LABEL = "PPO (shipped)"
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -29,7 +31,7 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--seed", type=int, default=1000)
     ap.add_argument("--output", default="results/demo_roll.png")
     args = ap.parse_args(argv)
-    controllers = {"SAC (shipped)": RLPolicy(BEST_POLICY), "LQR": classical_policy(ROLL_ID),
+    controllers = {POLICY_LABEL: RLPolicy(BEST_POLICY), "LQR": classical_policy(ROLL_ID),
                    "open loop": open_loop()}  # fmt: skip
     env = make_env(ROLL_ID, args.fidelity)
     runs = {name: run_episode(env, pol, args.seed, record=True) for name, pol in

@@ -174,13 +174,15 @@ def test_tuned_gust_feedback_replays_its_design(tmp_path):
 def test_demo_main_job(tmp_path, capsys):
     # the README's first command: the shipped policy, the LQR and the open loop from one start;
     # the LQR levels the wings first, the open loop last (docs/agents.md)
-    from agents.demo import main
+    from agents.demo import POLICY_LABEL, main
 
     runs = main(["--output", str(tmp_path / "demo.png")])
     assert (tmp_path / "demo.png").stat().st_size > 10_000
     t = {name: r["time_to_recover"] for name, r in runs.items()}
-    assert t["LQR"] < t["SAC (shipped)"] < t["open loop"]
-    assert "SAC (shipped)" in capsys.readouterr().out
+    assert t["LQR"] < t[POLICY_LABEL] < t["open loop"]
+    # the shipped policy recovers with less control effort than the LQR (seed 1000: 0.0116 vs 0.0235)
+    assert runs[POLICY_LABEL]["effort"] < runs["LQR"]["effort"]
+    assert POLICY_LABEL in capsys.readouterr().out
 
 
 def test_scale_out_on_a_two_worker_local_cluster(tmp_path):
