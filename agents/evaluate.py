@@ -32,6 +32,8 @@ RESULTS = ROOT / "agents" / "results"
 TASKS = {"roll": ROLL_ID, "gla": GLA_ID}
 EVAL_SEED = 1000  # evaluation episodes use seeds EVAL_SEED + i (training used 0-2 and 10000+)
 RECOVERED_DEG = 1.0
+#: the largest excursions of an episode that run_episode records
+EXCURSIONS = ("altitude_excursion_m", "pitch_excursion_deg", "max_tip_deflection_m")
 
 
 def make_env(env_id: str, fidelity: str, **env_kwargs) -> gym.Env:
@@ -44,19 +46,33 @@ def make_env(env_id: str, fidelity: str, **env_kwargs) -> gym.Env:
 
 def run_episode(env: gym.Env, policy, seed: int, record: bool = False) -> dict:
     """One episode from ``reset(seed=seed)``: return, length, termination, success, effort
-    (mean of |a|²/n over the agent steps) and the task metrics; ``record`` keeps φ(t)."""
+    (mean of |a|²/n over the agent steps), control rate (mean of |a_k − a_{k−1}|²/n), the largest
+    altitude change (m), pitch change (deg) and tip deflection (m, |z| of either tip in the body
+    frame) over the episode, and the task metrics; ``record`` keeps φ(t)."""
     obs, info = env.reset(seed=seed)
-    phi0 = info["roll_deg"]
-    total, effort, steps, done = 0.0, 0.0, 0, False
+    phi0, theta0 = info["roll_deg"], info["pitch_deg"]
+    total, effort, rate, steps, done = 0.0, 0.0, 0.0, 0, False
     times, rolls = [0.0], [phi0]
+    excursion = dict.fromkeys(EXCURSIONS, 0.0)
+    previous = None
     while not done:
-        a = np.asarray(policy(obs), dtype=np.float32)
-        obs, r, term, trunc, info = env.step(a)
+        action = np.asarray(policy(obs), dtype=np.float32)
+        obs, r, term, trunc, info = env.step(action)
+        a = np.clip(action, -1.0, 1.0)  # what the env flies
         total += r
-        effort += float(np.clip(a, -1, 1) @ np.clip(a, -1, 1)) / a.size
+        effort += float(a @ a) / a.size
+        if previous is not None:  # the first command is measured from trim by effort already
+            rate += float((a - previous) @ (a - previous)) / a.size
+        previous = a
         steps += 1
         times.append(info["time"])
         rolls.append(info["roll_deg"])
+        for key, value in (
+            ("altitude_excursion_m", abs(info["altitude_change"])),
+            ("pitch_excursion_deg", abs(info["pitch_deg"] - theta0)),
+            ("max_tip_deflection_m", float(np.max(np.abs(info["tip_deflection"])))),
+        ):
+            excursion[key] = max(excursion[key], value)
         done = term or trunc
     out = {
         "seed": seed,
@@ -65,6 +81,8 @@ def run_episode(env: gym.Env, policy, seed: int, record: bool = False) -> dict:
         "termination": info["termination"],
         "success": bool(info.get("is_success", False)),
         "effort": effort / steps,
+        "control_rate": rate / max(1, steps - 1),
+        **excursion,
     }
     if env.unwrapped.spec.id == ROLL_ID:
         out.update(roll_metrics(np.array(times), np.array(rolls), info["termination"]))

@@ -279,6 +279,7 @@ class FlexibleAircraftEnv(gym.Env):
             "time": out.time,
             "termination": reason,
             "roll_deg": math.degrees(out.euler[0]),
+            "pitch_deg": math.degrees(out.euler[1]),
             "root_bending": out.root_bending.copy(),
             "tip_deflection": out.tip_deflection.copy(),
             "load_factor": out.load_factor,
