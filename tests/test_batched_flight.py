@@ -103,8 +103,12 @@ def test_single_step_replays_the_python_step(cache):
         cols = [c for c in range(28) if c != 21]
         rows, ref = replay.fly(sim, with_gust)[:, cols], data[name][:, cols]
         scale = np.maximum(np.abs(ref).max(axis=0), 1e-12)
-        # reference: the step this compiled one replaced; tolerance: round-off (measured 8e-15)
-        assert _scaled_error(rows, ref, scale) < 1e-12, name
+        # reference: the step this compiled one replaced. Tolerance: on the machine type that
+        # wrote the file, round-off (measured 8e-15); on another CPU type (AVX-512 against the
+        # file's AVX2), the model built there lands apart by its solvers' tolerances (trim,
+        # modes) and the rows differ by up to 1.8e-7 of their scale (tip acceleration from the
+        # reset row on; the other columns 2.6e-8; measured 2026-12-20)
+        assert _scaled_error(rows, ref, scale) < 1e-6, name
 
 
 def test_a_diverged_member_is_flagged_and_does_not_poison_the_others(cache):

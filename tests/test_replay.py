@@ -5,17 +5,22 @@ computation through the script's own functions (nothing is written) and compare 
 files, so that a results file cannot silently stop being what the committed code produces (the
 HALE roll results once came from an uncommitted edit, see docs/hale.md "Provenance").
 
-Tolerance ``RTOL`` = 1e-6 of each column's largest magnitude over the slice. Why: the same code
+Tolerance ``RTOL`` = 1e-5 of each column's largest magnitude over the slice. Why: the same code
 on the same inputs repeats its floating-point operations, so what remains is the files' rounding
 (9 significant digits for the HALE, 7 for the FMB: ≤ 5e-8) and, on another machine or library
 build, round-off amplified by the iterative solvers (Newton to 1e-9, coupling to 1e-3 but
-deterministically). The changes this test exists to catch are larger: measured on the first
+deterministically). Measured across CPU types (files written on an AVX2 machine, replayed on an
+AVX-512 one, 2026-12-20: other SIMD reductions and BLAS kernels in the trim and the modes): up
+to 1.1e-6 (the tip accelerations, second differences of the displacements), 6.7e-7 (q) and
+3e-7 (altitude), with the same coupling pass counts; the tolerance was 1e-6 until then and
+failed there. The changes this test exists to catch are larger: measured on the first
 second of the σ = 1.5, pdih = 1/4 nonlinear roll (worst column, relative to its scale), the
 momentum projection that produced the old results moves it by 9e-2, one coupling pass instead
 of four by 0.2, a coupling tolerance of 1e-4 instead of 1e-3 by 4e-2, a free wake by 0.7,
-Newmark α = 0.02 instead of 0.01 by 4e-3, 10 instead of 20 wake rows by 1e-2, 40 instead of 20
-by 1.2e-6 (just caught); a Newton tolerance of 1e-7 instead of 1e-9 changes nothing (Newton
-converges far past either). The integer coupling-iteration and Newton-iteration columns may
+Newmark α = 0.02 instead of 0.01 by 4e-3, 10 instead of 20 wake rows by 1e-2; 40 instead of 20
+moves it by 1.2e-6, which was just caught at 1e-6 and is not at 1e-5: it is below what two CPU
+types agree to. A Newton tolerance of 1e-7 instead of 1e-9 changes nothing (Newton converges far
+past either). The integer coupling-iteration and Newton-iteration columns may
 differ by one in at most 5% of the steps (a convergence test met by a round-off margin); the
 momentum projection changed them in most steps.
 
@@ -38,7 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "validation" / "results"
 sys.path.insert(0, str(ROOT / "validation"))
 
-RTOL = 1e-6  # of each column's max |value| over the slice (module docstring)
+RTOL = 1e-5  # of each column's max |value| over the slice (module docstring)
 ABS_FLOOR = 1e-6  # smallest column scale (SI units): below it a column is round-off
 ROLL_SLICE_S = 1.0
 
