@@ -48,11 +48,15 @@ def run_episode(env: gym.Env, policy, seed: int, record: bool = False) -> dict:
     """One episode from ``reset(seed=seed)``: return, length, termination, success, effort
     (mean of |a|²/n over the agent steps), control rate (mean of |a_k − a_{k−1}|²/n), the largest
     altitude change (m), pitch change (deg) and tip deflection (m, |z| of either tip in the body
-    frame) over the episode, and the task metrics; ``record`` keeps φ(t)."""
+    frame) over the episode, and the task metrics; ``record`` keeps φ(t) (and, GLA, the mean
+    root-moment increment of both wings)."""
     obs, info = env.reset(seed=seed)
     phi0, theta0 = info["roll_deg"], info["pitch_deg"]
     total, effort, rate, steps, done = 0.0, 0.0, 0.0, 0, False
     times, rolls = [0.0], [phi0]
+    gla = env.unwrapped.spec.id != ROLL_ID
+    trim_moment = env.unwrapped.trim_outputs.root_bending if gla else None
+    moments = [0.0]  # GLA: the mean root-moment increment of both wings (N m)
     excursion = dict.fromkeys(EXCURSIONS, 0.0)
     previous = None
     while not done:
@@ -67,6 +71,8 @@ def run_episode(env: gym.Env, policy, seed: int, record: bool = False) -> dict:
         steps += 1
         times.append(info["time"])
         rolls.append(info["roll_deg"])
+        if gla:
+            moments.append(float(np.mean(info["root_bending"] - trim_moment)))
         for key, value in (
             ("altitude_excursion_m", abs(info["altitude_change"])),
             ("pitch_excursion_deg", abs(info["pitch_deg"] - theta0)),
@@ -84,7 +90,7 @@ def run_episode(env: gym.Env, policy, seed: int, record: bool = False) -> dict:
         "control_rate": rate / max(1, steps - 1),
         **excursion,
     }
-    if env.unwrapped.spec.id == ROLL_ID:
+    if not gla:
         out.update(roll_metrics(np.array(times), np.array(rolls), info["termination"]))
     else:
         for key in (
@@ -97,6 +103,8 @@ def run_episode(env: gym.Env, policy, seed: int, record: bool = False) -> dict:
             out[key] = float(info[key])
     if record:
         out["history"] = {"time": times, "roll_deg": rolls}
+        if gla:
+            out["history"]["root_moment_increment"] = moments
     return out
 
 

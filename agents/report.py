@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from rliable import metrics
 
-from agents.evaluate import RESULTS, ROOT, TASKS
+from agents.evaluate import EXCURSIONS, RESULTS, ROOT, TASKS
 from agents.policies import TRAINED
 
 DOC = ROOT / "docs" / "agents.md"
@@ -70,6 +70,9 @@ def summarize(cell: dict) -> dict:
         "effort_mean": float(np.mean([e["effort"] for e in eps])),
         "score_iqm_ci": iqm_ci([score(cell["task"], e) for e in eps]),
     }
+    for key in ("control_rate", *EXCURSIONS):  # recorded since 2026-12-20 (evaluate.py)
+        values = [e[key] for e in eps if key in e]
+        s[f"{key}_mean"] = float(np.mean(values)) if len(values) == len(eps) else None
     if cell["task"] == "roll":
         rec = [e["time_to_recover"] for e in eps]
         ok = [r for r in rec if r is not None]
@@ -189,6 +192,31 @@ def _seed_table(seeds) -> list[str]:
     return [*lines, ""]
 
 
+def _excursion_table(summaries: dict) -> list[str]:
+    """Flight path, structure and control rate of the cells whose every episode records them."""
+    lines = [
+        "### Flight path, wing and control rate (means over the episodes)",
+        "",
+        "| task | controller | fidelity | episodes | altitude excursion (m) | pitch excursion "
+        "(deg) | largest tip deflection (m) | control rate (mean \\|Δa\\|²/n) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for task in TASKS:
+        for name in _controllers(summaries[task]):
+            for s in sorted(
+                (r for r in summaries[task] if r["controller"] == name),
+                key=lambda r: FIDELITY_ORDER.index(r["fidelity"]),
+            ):
+                if s["altitude_excursion_m_mean"] is None:
+                    continue
+                lines.append(
+                    f"| {task} | {name} | {s['fidelity']} | {s['episodes']} | "
+                    f"{s['altitude_excursion_m_mean']:.2f} | {s['pitch_excursion_deg_mean']:.2f} | "
+                    f"{s['max_tip_deflection_m_mean']:.3f} | {s['control_rate_mean']:.4f} |"
+                )
+    return [*lines, ""] if len(lines) > 4 else []
+
+
 def tables(summaries: dict, training: list[dict], seeds: list[dict] = ()) -> str:
     """The generated Markdown: per-cell metrics, transfer tables, per-seed RL rows, training."""
     lines = []
@@ -272,6 +300,7 @@ def tables(summaries: dict, training: list[dict], seeds: list[dict] = ()) -> str
         "|---|---|---|---|---|---|",
     ]
     lines[-5:-5] = _seed_table(seeds)  # before the training table's five header lines
+    lines[-5:-5] = _excursion_table(summaries)
     for t in training:
         lines.append(
             f"| {t['env_id']} | {t['run']} | {t['timesteps']} | {t['wall_time_s']} | "
@@ -326,6 +355,31 @@ def figures(cells: list[dict], summaries: dict) -> None:
             ax.legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(FIGURES / "agents_roll_time_history.png", dpi=90)
+        plt.close(fig)
+
+    # gust time history: first evaluation episode of each controller's first member, against
+    # the open loop (cells whose first episode recorded the root moment)
+    gla = [c for c in cells if c["task"] == "gla" and c["fidelity"] == "modal-linear"]
+    gla = [c for c in gla if "root_moment_increment" in next(iter(c["runs"].values()))[0].get(
+        "history", {})]  # fmt: skip
+    if gla:
+        fig, ax = plt.subplots(figsize=(7, 3.4))
+        order = _controllers(gla)
+        for c in sorted(gla, key=lambda c: order.index(c["controller"])):
+            first = next(iter(c["runs"].values()))[0]
+            h = first["history"]
+            style = {"lw": 2.0, "color": "k"} if c["controller"] == "open-loop" else {}
+            ax.plot(h["time"], h["root_moment_increment"], label=c["controller"], **style)
+        ax.set_title(
+            f"gust, modal-linear, seed {first['seed']} (2H = {first['gust_length']:.0f} m, "
+            f"U_ds = {first['gust_amplitude']:.2f} m/s)",
+            fontsize=9,
+        )
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("mean root-moment increment (N m)")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(FIGURES / "agents_gust_time_history.png", dpi=90)
         plt.close(fig)
 
     # transfer heat maps
