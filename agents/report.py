@@ -363,7 +363,7 @@ def figures(cells: list[dict], summaries: dict) -> None:
     gla = [c for c in gla if "root_moment_increment" in next(iter(c["runs"].values()))[0].get(
         "history", {})]  # fmt: skip
     if gla:
-        fig, ax = plt.subplots(figsize=(7, 3.4))
+        fig, ax = plt.subplots(figsize=(8.5, 3.4))
         order = _controllers(gla)
         for c in sorted(gla, key=lambda c: order.index(c["controller"])):
             first = next(iter(c["runs"].values()))[0]
@@ -377,7 +377,7 @@ def figures(cells: list[dict], summaries: dict) -> None:
         )
         ax.set_xlabel("time (s)")
         ax.set_ylabel("mean root-moment increment (N m)")
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         fig.tight_layout()
         fig.savefig(FIGURES / "agents_gust_time_history.png", dpi=90)
         plt.close(fig)
