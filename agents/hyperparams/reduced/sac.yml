@@ -1,6 +1,6 @@
 # SAC at the fastest fidelity, `modal-reduced` (modal structure, balanced-truncation UVLM of
 # 125 states, nonlinear rigid body): the same settings as ../sac.yml except the budgets.
-# Uncontended, one core runs SAC at ~130 env steps/s there (one gradient step per env step:
+# One core ran SAC at 90-210 env steps/s there in these runs (one gradient step per env step:
 # the networks, not the simulation, set the pace), so the budgets grow 6x.
 
 flexgym/RollRecovery-v0:
