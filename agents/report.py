@@ -319,17 +319,23 @@ def figures(cells: list[dict], summaries: dict) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
     for ax, env_id in zip(axes, TASKS.values()):
         folder = TRAINED / env_id.replace("/", "-")
+        groups: dict[str, int] = {}  # one colour per <algo>-<fidelity>, its seeds alike
         for run in sorted(folder.glob("*/evaluations.npz")):
             d = np.load(run)
+            group = run.parent.name.rsplit("-seed", 1)[0]
+            first = group not in groups
+            groups.setdefault(group, len(groups))
             style = "-" if run.parent.name.startswith("ppo") else "--"
             ax.plot(
                 d["timesteps"],
                 d["results"].mean(axis=1),
                 style,
+                color=f"C{groups[group]}",
                 marker="o",
                 ms=3,
-                label=run.parent.name,
+                label=f"{group} (each seed)" if first else None,
             )
+        ax.set_xscale("log")  # budgets from 5k to 400k steps
         ax.set_title(env_id, fontsize=9)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("evaluation return")
