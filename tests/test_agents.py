@@ -94,15 +94,17 @@ def _stored_cell(task: str, controller: str) -> dict:
 def test_shipped_policy_reproduces_stored_metrics(task, controller, tmp_path):
     """Seed 0 of a shipped policy, flown on the first two stored evaluation seeds, reproduces
     the stored episode: length, termination, success and the recovery time exactly, the float
-    metrics (return, effort, root moments) to 1e-4 relative.
+    metrics (return, effort, root moments, excursions) to 1e-3 relative.
 
     Why not bit-exact: on the machine type that flew them, a model built afresh (here, in
-    ``tmp_path``) moved them in the last bits (at most 1e-14 relative). On another CPU type
-    (AVX-512 instead of AVX2: other SIMD reductions in the fastmath kernels, other BLAS kernels
-    in the model's assembly and trim) they moved by up to 7e-6 relative (measured on the four
-    policies of this test's kind, 2026-12-20), a round-off difference grown over 120-600
-    closed-loop steps. A real change (a stochastic policy, another seed, another model) moves
-    them by 1e-3 or more."""
+    ``tmp_path``) moved them in the last bits (at most 1e-14 relative). Across CPU types (AVX2
+    and AVX-512: other SIMD reductions in the fastmath kernels, other BLAS kernels in the
+    model's assembly and trim) the round-off grows over the 120-600 closed-loop steps; measured
+    on the four policies of this test's kind: up to 7e-6 relative (AVX-512 replaying AVX2
+    files, 2026-12-20) and up to 1.8e-4 (AVX2 replaying the AVX-512 files of the gust PPO: its
+    pitch excursion, a small difference of angles, 0.17133 against 0.17136 deg, 2026-12-22).
+    A real change moves them by more: the same policies sampled stochastically move the return
+    alone by 1.2e-3 to 3e-2 relative (measured, 2026-12-22)."""
     cell = _stored_cell(task, controller)
     env_id = ROLL_ID if task == "roll" else GLA_ID
     policy = RLPolicy(TRAINED / env_id.replace("/", "-") / f"{controller}-seed0")
@@ -113,7 +115,7 @@ def test_shipped_policy_reproduces_stored_metrics(task, controller, tmp_path):
             if key == "history":
                 continue
             if isinstance(value, float) and key != "time_to_recover":
-                assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-6), key
+                assert got[key] == pytest.approx(value, rel=1e-3, abs=1e-6), key
             else:
                 assert got[key] == value, (key, got[key], value)
 
@@ -155,9 +157,11 @@ def test_tuned_gust_feedback_signs():
 
 def test_tuned_gust_feedback_replays_its_design(tmp_path):
     """The shipped tuned law, flown on the four design gusts at the design fidelity with a model
-    built afresh, reproduces the design's recorded mean peak reduction (1e-9 relative: the
-    model cache moves the last bits, see test_shipped_policy_reproduces_stored_metrics) and
-    meets its damping requirement (ringing at most half the open loop's)."""
+    built afresh, reproduces the design's recorded mean peak reduction and meets its damping
+    requirement (ringing at most half the open loop's). Tolerance 1e-7 relative: designed on an
+    AVX-512 machine, replayed there to 1e-14 and on AVX2 to 9e-9 (0.73300801 against
+    0.73300800, 2026-12-22; see test_shipped_policy_reproduces_stored_metrics); a change of
+    one gain by 1 % moves it by 7e-6 (k_θ) to 1.1e-3 (k_n)."""
     from agents.classical import DESIGN_GUSTS, fly_gla, open_loop_law
 
     law = classical_policy(GLA_ID, "tuned-feedback")
@@ -169,7 +173,7 @@ def test_tuned_gust_feedback_replays_its_design(tmp_path):
         run = fly_gla(env, law, gust)
         reductions.append(1.0 - run["peak_root_bending_increment"] / peak0)
         ringing.append(run["late_increment"] / peak0)
-    assert np.mean(reductions) == pytest.approx(law.info["mean_reduction"], rel=1e-9)
+    assert np.mean(reductions) == pytest.approx(law.info["mean_reduction"], rel=1e-7)
     assert max(ringing) <= law.info["ringing_limit"]
     # every design gust alleviated (measured: 0.40 for the 10 m gust, 0.80-0.87 for the longer
     # ones), on average far more than the root-moment law's 0.277 on the same gusts

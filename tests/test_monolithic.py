@@ -106,7 +106,10 @@ def test_force_transfer_is_the_structure_load_kernel(case):
     """B_F F (vertex forces -> generalized forces) equals the beam's own generalized forces of
     ``AeroStructureMap.nodal_loads`` for random forces (to round-off, 1e-10 relative), and
     the follower/geometric tangent (moving moment arms, T(Ψ)) equals central differences of
-    those generalized forces in q (1e-6 relative: O(h²) of the differences)."""
+    those generalized forces in q: 1e-6 relative (O(h²) of the differences) plus the round-off
+    of the prediction, 4 ε max|K_0[:, j]|: its load stiffness is the difference of two beam
+    tangents whose axial entries reach 3e10 at σ = 25, and the measured error is 0.47 ε|K_0|
+    there (1.5e-6 on an AVX2 machine, below 1e-6 on AVX-512), flat in h from 1e-7 to 1e-3."""
     sim, _ = case
     ac, st = sim.aircraft, sim.trim.state.copy()
     model, amap = ac.model, ac.aero_map
@@ -151,7 +154,8 @@ def test_force_transfer_is_the_structure_load_kernel(case):
         scatter(model, sp_, e, ("pos", "rot"))
         scatter(model, sm, -e, ("pos", "rot"))
         fd = (q_ext(sp_) - q_ext(sm)) / (2 * h)
-        assert np.abs(fd - dq_pred[:, j]).max() <= 1e-6 * max(np.abs(fd).max(), 1.0), j
+        round_off = 4 * np.finfo(float).eps * np.abs(k_0.stiffness[:, j]).max()
+        assert np.abs(fd - dq_pred[:, j]).max() <= 1e-6 * max(np.abs(fd).max(), 1.0) + round_off, j
 
 
 def test_level_flight_gains_match_trim_differences(case):
