@@ -11,7 +11,8 @@ pulse of one simulation step (both flaps together, elevator) and M_0 the open-lo
 response, any deflection history δ gives M = M_0 + H_f δ_f + H_e δ_e (H: the Toeplitz matrices
 of h). The actuators bound every history the env can produce: |δ| ≤ δ_max and
 |δ_k − δ_{k−1}| ≤ rate Δt per simulation step, from the trim (the env moves each surface toward
-its command by at most rate Δt per step). So the linear program
+its command by at most rate Δt per step; at the study's one simulation step per action these
+are exactly the histories a controller can command). So the linear program
 
     minimize t  subject to  −t ≤ M_j ≤ t (every step j, both wings), the actuator bounds
 
@@ -49,6 +50,7 @@ from scipy.optimize import linprog
 import flexgym  # noqa: F401  (registers the ids)
 from agents.classical import GLA_ID
 from agents.fidelities import fidelity_kwargs
+from agents.policies import STUDY_KWARGS
 
 RESULTS = Path(__file__).resolve().parent / "results" / "gust_bound.json"
 #: the gust grid: the env's medium range of lengths 2H (m) and amplitudes (m/s, up-gusts; the
@@ -63,11 +65,12 @@ ARRIVAL = 1e-6
 
 
 def make_env(fidelity: str = "modal-linear", seconds: float = 6.0, **kwargs) -> gym.Env:
-    """The gust env stepped once per simulation step (action_repeat 1), so that every
-    simulation step's deflection is commanded."""
-    kw = {"dt": 0.025, **fidelity_kwargs(fidelity), **kwargs}
+    """The gust env at the study's settings (agents.policies.STUDY_KWARGS: Δt = 0.05 s, one
+    simulation step per action), so that the program's deflection histories are exactly those
+    the controllers flown in the study can produce."""
+    kw = {**STUDY_KWARGS[GLA_ID], **fidelity_kwargs(fidelity), **kwargs}
     steps = int(round(seconds / kw["dt"]))
-    return gym.make(GLA_ID, action_repeat=1, max_episode_steps=steps, **kw)
+    return gym.make(GLA_ID, max_episode_steps=steps, **kw)
 
 
 def _limits(env) -> tuple[np.ndarray, np.ndarray]:

@@ -28,8 +28,8 @@ def setup(tmp_path_factory):
 
 def test_superposition_error_is_first_order_in_the_deflections(setup):
     """Flown minus superposed ΔM_root, over the deflections' own ΔM_root, for random
-    rate-limited histories of 0.1 and 0.2 of δ_max in still air: below 1 % (measured 0.27 %
-    and 0.53 %) and doubling with the amplitude (ratio 1.8-2.2; measured 1.97): the
+    rate-limited histories of 0.1 and 0.2 of δ_max in still air: below 1 % and 2 % (measured
+    0.62 % and 1.25 %) and doubling with the amplitude (ratio 1.8-2.2; measured 2.00): the
     linearization is consistent, the rest is the quadratic nonlinearity. Without the
     still-air drift removed from the pulse responses the error was 15 % at every amplitude."""
     env, pulses, _ = setup
