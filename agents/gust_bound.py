@@ -111,14 +111,19 @@ def pulse_responses(env, steps: int) -> np.ndarray:
     return out
 
 
+def _convolution(pulses: np.ndarray, i: int, w: int, n: int) -> np.ndarray:
+    """H (n, n): ΔM_root of wing w per radian of input i's deflection history (lower
+    triangular Toeplitz matrix of the pulse response)."""
+    return toeplitz(pulses[i, :n, w], np.zeros(n))
+
+
 def predict(m0: np.ndarray, pulses: np.ndarray, deflections: np.ndarray) -> np.ndarray:
     """M = M_0 + H_f δ_f + H_e δ_e (superposition of the pulse responses)."""
     n = m0.shape[0]
     m = m0.copy()
     for i in range(2):
         for w in range(2):
-            h = toeplitz(pulses[i, :n, w], np.zeros(n))
-            m[:, w] += h @ deflections[:n, i]
+            m[:, w] += _convolution(pulses, i, w, n) @ deflections[:n, i]
     return m
 
 
@@ -155,7 +160,7 @@ def best_peak(env, m0: np.ndarray, pulses: np.ndarray, start: int = 0):
     nv = 2 * n + 1  # x_f (n), x_e (n), τ
     blocks, rhs = [], []
     for w in range(2):
-        h = sp.hstack([sp.csr_matrix(toeplitz(pulses[i, :n, w], np.zeros(n)) * dmax[i] / scale)
+        h = sp.hstack([sp.csr_matrix(_convolution(pulses, i, w, n) * dmax[i] / scale)
                        for i in range(2)])  # fmt: skip
         t_col = sp.csr_matrix(np.ones((n, 1)))
         blocks += [sp.hstack([h, -t_col]), sp.hstack([-h, -t_col])]  # ±(M0 + H δ) ≤ t
@@ -190,13 +195,9 @@ def best_peak(env, m0: np.ndarray, pulses: np.ndarray, start: int = 0):
     res = linprog(c2, A_ub=a2, b_ub=b2, bounds=bounds2, method="highs")
     if res.status != 0:
         raise RuntimeError(f"the least-deflection linear program failed: {res.message}")
-    x = res.x
-    chosen = float(
-        np.abs(
-            predict(m0, pulses, np.column_stack([x[:n] * dmax[0], x[n : 2 * n] * dmax[1]]))
-        ).max()
-    )
-    return tau * scale, chosen, np.column_stack([x[:n] * dmax[0], x[n : 2 * n] * dmax[1]])
+    history = np.column_stack([res.x[:n] * dmax[0], res.x[n : 2 * n] * dmax[1]])
+    chosen = float(np.abs(predict(m0, pulses, history)).max())
+    return tau * scale, chosen, history
 
 
 def gust_bound(env, pulses: np.ndarray, calm: np.ndarray, gust: tuple[float, float]) -> dict:
