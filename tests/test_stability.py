@@ -39,7 +39,7 @@ def test_shift_invert_matches_dense_solve(system):
     rows ~EA next to kinematic rows ~1) the QZ's own error ε‖A‖κ is 1e-7 to 1.5e-6 depending on
     the machine's LAPACK (a CI machine measured 1.48e-6); scaled, it is 4e-12 to 1.4e-10 here."""
     z, _ = discrete_eigenvalues(system, 20)
-    assert z.size == 20
+    assert z.size in (20, 21)  # 21: the 20th closest is one of a complex pair (next test)
     rs, cs = equilibration(system.A, system.E)
     scale = (rs[:, None], cs[None, :])
     A = scale[0] * system.A.toarray() * scale[1]
@@ -50,6 +50,30 @@ def test_shift_invert_matches_dense_solve(system):
     assert slow.size >= 5
     for zi in slow:
         assert np.min(np.abs(dense - zi)) < 1e-8
+
+
+def test_a_complex_pair_split_by_the_count_is_completed(system):
+    """The shift is real, so A, E real give eigenvalues in conjugate pairs at equal distance from
+    it; when the k-th closest is one of a pair, which member Arnoldi returns is decided by
+    round-off (a root-locus worker and the parent process once returned different members, 13
+    against 14 modes). The set must come back closed under conjugation, k + 1 values, with the
+    added vector the conjugate of its partner's (reference: the pencil's realness; tolerance:
+    1e-8 relative, the pairing test's own). k is picked so that the k-th value splits a pair."""
+    z30, _ = discrete_eigenvalues(system, 30)
+    sigma = np.exp(-0.01 * system.dt)
+    order = np.argsort(np.abs(z30 - sigma))
+    k = next(
+        i + 1
+        for i in range(1, 29)
+        if abs(z30[order[i]].imag) > 1e-8 and abs(z30[order[i - 1]].imag) <= 1e-8
+    )
+    z, vec = discrete_eigenvalues(system, k)
+    assert z.size == k + 1
+    for i, zi in enumerate(z):
+        j = np.argmin(np.abs(z - zi.conj()))
+        assert abs(z[j] - zi.conj()) <= 1e-8 * max(1.0, abs(zi)), (i, zi)
+    partner = np.argmin(np.abs(z[:-1] - z[-1].conj()))
+    assert np.array_equal(vec[:, -1], vec[:, partner].conj())
 
 
 def test_eigenvalue_is_the_free_response_rate(system):

@@ -65,7 +65,11 @@ def discrete_eigenvalues(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` eigenvalues z of A v = z E v closest to ``shift`` (default exp(−0.01 Δt), just
     inside z = 1, where the flight-dynamics and low elastic modes lie) and their vectors. A
-    complex shift (e.g. exp(iω Δt) to look near a frequency ω) makes the solve complex."""
+    complex shift (e.g. exp(iω Δt) to look near a frequency ω) makes the solve complex.
+
+    With a real shift the set is closed under conjugation: when the k-th closest eigenvalue is
+    one of a complex pair (both lie at the same distance from the shift), its conjugate is
+    added (k + 1 values), since which member Arnoldi returns is decided by round-off."""
     n = system.n_states
     if not 1 <= k < n - 1:
         raise ValueError(f"k must be in [1, {n - 2}], got {k}")
@@ -94,7 +98,19 @@ def discrete_eigenvalues(
     z = sigma + 1.0 / mu
     if not np.all(np.isfinite(z)) or not np.all(np.isfinite(vec)):
         raise StabilityError(f"non-finite eigenvalues at the shift σ = {sigma:.6g}")
+    if dtype is float:
+        lone = _unpaired(z)
+        z, vec = np.r_[z, z[lone].conj()], np.hstack([vec, vec[:, lone].conj()])
     return z, vec
+
+
+def _unpaired(z: np.ndarray, rtol: float = 1e-8) -> np.ndarray:
+    """Indices of the complex values of ``z`` whose conjugate is not among them."""
+    out = []
+    for i in np.flatnonzero(np.abs(z.imag) > rtol * np.maximum(1.0, np.abs(z))):
+        if not np.any(np.abs(z - z[i].conj()) <= rtol * max(1.0, abs(z[i]))):
+            out.append(i)
+    return np.array(out, dtype=np.int64)
 
 
 def equilibration(*mats) -> tuple[np.ndarray, np.ndarray]:
