@@ -155,6 +155,7 @@ class BatchedFlight:
         self.delta, self.thrust = z((n, nc)), z(n)
         self._w, self._force = z((n, nw)), z((n, 3))
         self._rates, self._zero_gust = z((n, nc)), z((n, self._n_gust))
+        self._d_ctrl = z((n, nc))  # δ − δ_trim of the step
         self._euler_prev, self._has_prev = z((n, 3)), np.zeros(n, bool)
         self._iterations = np.ones(n, np.int64)
         self.rows = z((n, fk.N_OUT))
@@ -290,23 +291,16 @@ class BatchedFlight:
             new[:, self._ctrl_index[name]] = _member_values(f"control input {name!r}", value,
                                                             self.n)  # fmt: skip
         thr = None if thrust is None else _member_values("thrust", thrust, self.n)
-        np.subtract(new, self.delta, out=self._rates)
-        self._rates /= self.dt
-        every = act.all()
-        if every:
-            self.delta[:] = new
-        else:
-            self.delta[act] = new[act]
         if thr is not None:
             self.thrust[act] = thr if np.isscalar(thr) else thr[act]
-        d_ctrl = self.delta - self._trim_ctrl
         gusty = [i for i, g in enumerate(self.gusts) if g is not None and act[i]]
         if not gusty and self.n <= BLAS_BATCH:  # the whole step in one compiled call
-            bad = fk.batch_calm_full(self._P, act, self._split, self.y, self.u, self.a,
-                                     self.quat, self.position, self.time, self.x, self.cx,
-                                     self._force, d_ctrl, self._rates, self.thrust,
-                                     self._zero_gust, self._w, self._iterations, self._zero_wind,
-                                     self._euler_prev, self._has_prev, self.rows)  # fmt: skip
+            bad = fk.batch_calm_full(self._P, act, self._split, new, self._trim_ctrl, self.delta,
+                                     self.y, self.u, self.a, self.quat, self.position, self.time,
+                                     self.x, self.cx, self._force, self._d_ctrl, self._rates,
+                                     self.thrust, self._zero_gust, self._w, self._iterations,
+                                     self._zero_wind, self._euler_prev, self._has_prev,
+                                     self.rows)  # fmt: skip
             if bad:
                 failed = act & (self._iterations < 0)
                 for i in np.flatnonzero(act & ~failed & ~np.isfinite(self.rows).all(axis=1)):
@@ -315,6 +309,13 @@ class BatchedFlight:
                     self._fail(i, f"modal Newmark step did not converge at t = "
                                   f"{self.time[i] + self.dt:.6g}")  # fmt: skip
             return self.outputs() if outputs else None
+        np.subtract(new, self.delta, out=self._rates)
+        self._rates /= self.dt
+        if act.all():
+            self.delta[:] = new
+        else:
+            self.delta[act] = new[act]
+        d_ctrl = np.subtract(self.delta, self._trim_ctrl, out=self._d_ctrl)
         if not gusty:
             with limit():  # numba threads as flexgym.threads sets them
                 fk.batch_calm_step_parallel(

@@ -396,12 +396,22 @@ def product_rows(split, x, w, out):
 
 
 @njit(cache=True, error_model="numpy")
-def batch_calm_full(P, active, split, y, u, a, quat, pos, time, x, cx, force, d_ctrl, rates,
-                    thrust, gust0, w, iterations, wind, euler_prev, has_prev, rows):  # fmt: skip
-    """The whole step of small batches in still air in one call: :func:`batch_calm_step`, the
-    aerodynamic product by loops (``split``: SplitMatrix.arrays()) and the output
-    rows; a failed member keeps its state and row (iterations −1). Returns how many active
-    members failed or have a non-finite row (0: nothing to report)."""
+def batch_calm_full(P, active, split, new, trim_ctrl, delta, y, u, a, quat, pos, time, x, cx,
+                    force, d_ctrl, rates, thrust, gust0, w, iterations, wind, euler_prev,
+                    has_prev, rows):  # fmt: skip
+    """The whole step of small batches in still air in one call: the new deflections ``new``
+    of the active members (their rates, δ and δ − δ_trim into ``rates``, ``delta``,
+    ``d_ctrl``: three numpy calls fewer per step), :func:`batch_calm_step`, the aerodynamic
+    product by loops (``split``: SplitMatrix.arrays()) and the output rows; a failed member
+    keeps its state and row (iterations −1). Returns how many active members failed or have a
+    non-finite row (0: nothing to report)."""
+    inv_dt = 1.0 / P.dt
+    for i in range(active.shape[0]):
+        if active[i]:
+            for j in range(new.shape[1]):
+                rates[i, j] = (new[i, j] - delta[i, j]) * inv_dt
+                delta[i, j] = new[i, j]
+                d_ctrl[i, j] = new[i, j] - trim_ctrl[j]
     batch_calm_step(P, active, y, u, a, quat, pos, cx, d_ctrl, rates, thrust, gust0, w, iterations)
     r, m = x.shape[1], y.shape[1]
     out = np.empty((1, r + 3 + m))

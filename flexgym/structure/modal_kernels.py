@@ -202,8 +202,10 @@ def lu_solve_small(lu, piv, b):
 #: a kept iteration matrix is refreshed when a Newton step shrinks by less than this factor
 REUSE_CONTRACTION = 1e-2
 #: a step taken with a kept matrix is accepted when its estimated remaining error (contraction
-#: times step) is below this fraction of the tolerance: round-off, as after a Newton step
-REUSE_ACCEPT = 1e-8
+#: times step) is below this many units of round-off of the state's scale (ε = 2.2e-16), so that
+#: the accepted state is the Newton one to round-off (a Newton step's remaining error is of the
+#: order of its square)
+REUSE_ACCEPT_ULPS = 2.0
 
 
 # no fastmath here: the driver has few flops, and with it the whole solve measured 1.6x slower
@@ -222,7 +224,7 @@ def modal_newmark_solve(
     iteration (unless given) and kept while each step shrinks by REUSE_CONTRACTION or more, else
     refreshed; such a step costs the residual alone. A Newton step (fresh matrix) is accepted
     below the tolerance as always (its remaining error is of the order of its square); a step
-    with a kept matrix only once contraction x step is below REUSE_ACCEPT x the tolerance, so
+    with a kept matrix only once contraction x step is below REUSE_ACCEPT_ULPS x ε x scale, so
     that the accepted state is the Newton one to round-off. The whole step is compiled: it
     costs tens of µs.
     """
@@ -231,6 +233,7 @@ def modal_newmark_solve(
     y_pred = y0 + h * u0 + (0.5 - bn) * h * h * a0
     u_pred = u0 + (1.0 - gam) * h * a0
     scale = 1.0 + np.abs(y_pred).max()
+    accept = REUSE_ACCEPT_ULPS * np.finfo(np.float64).eps * scale
     y = guess.copy() if guess.shape[0] == y0.shape[0] else y_pred.copy()
     u = u_pred + c1 * (y - y_pred)  # the Newmark relations hold at every iterate
     a = c2 * (y - y_pred)
@@ -253,7 +256,7 @@ def modal_newmark_solve(
         size = np.abs(dx).max()
         known = last > 0.0
         if size <= tol * scale:
-            if fresh or size == 0.0 or (known and size * size <= REUSE_ACCEPT * tol * scale * last):
+            if fresh or size == 0.0 or (known and size * size <= accept * last):
                 return y, u, a, it, lu, piv
         # keep the matrix after a first step (nothing to compare yet) or a fast contraction
         fresh = known and size > REUSE_CONTRACTION * last
