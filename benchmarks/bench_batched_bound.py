@@ -2,8 +2,8 @@
 against the best matrix-product rate of the CPU.
 
 Why: the batched reduced model's target is 10⁶ aircraft-steps/s on 2 cores (N = 1,024), and it
-measures ~3.5·10⁴ (benchmarks/results/batched.json, ~90 % of the time in the per-aircraft Newton
-passes). This script asks whether any implementation of the same step could reach the target:
+measures 2.6-3.6·10⁴ (benchmarks/results/batched.json, 84-91 % of the time in the per-aircraft
+Newton passes). This script asks whether any implementation of the same step could reach the target:
 
 * the multiply-adds of one aircraft-step, counted from the reference model's own shapes (m
   modes, p gyroscopic rate pairs on n_e elastic columns, the aerodynamic state and input counts)
