@@ -44,6 +44,7 @@ class StepConstants(NamedTuple):
     gyr_pairs: np.ndarray
     gyr_weight: np.ndarray
     elastic: np.ndarray
+    rate_stack: np.ndarray
     k_stif: np.ndarray  # modal stiffness (m, m)
     phi_r: np.ndarray  # β = Φ_R u (6, m)
     f0: np.ndarray  # modal equilibrium force (m,)
@@ -165,7 +166,7 @@ def modal_pass(P, y0, u0, a0, quat0, pos0, quat_at, cx, d_ctrl, rates, thrust, g
     returns (y, u, a, iterations (−1: failed), ζ, r, lu, piv) at t_{n+1}."""
     phi_r, h = P.phi_r, P.dt
     q, kl = modal_loads(P, quat_at, cx, d_ctrl, rates, thrust, gust)
-    tensors = (P.c_by_rate, P.gyr_blocks, P.gyr_pairs, P.gyr_weight, P.elastic)
+    tensors = (P.c_by_rate, P.gyr_blocks, P.gyr_pairs, P.gyr_weight, P.elastic, P.rate_stack)
     y, u, a, it, lu, piv = modal_newmark_solve(
         P.mass, tensors, P.k_stif, phi_r, P.f0, q, y0, u0, a0, h, P.gamma, P.beta_newmark, P.tol,
         P.max_iterations, kl, P.load_damping, guess, lu, piv,
