@@ -14,7 +14,8 @@ Usage (the baseline checkout first)::
     git worktree add /tmp/base <commit>
     python benchmarks/bench_paired_step.py /tmp/base .
 
-Writes benchmarks/results/paired_step.json (both commits, µs per step, the paired ratios).
+Writes benchmarks/results/paired_step_<new commit>.json (both commits, µs per step, the paired
+ratios).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's 
 
 from flexgym import provenance  # noqa: E402
 
-OUT = Path(__file__).resolve().parent / "results" / "paired_step.json"
+RESULTS = Path(__file__).resolve().parent / "results"
 
 #: the worker: builds the simulation from the checkout given, then times a burst per line read
 WORKER = """
@@ -70,7 +71,7 @@ def main() -> None:
     ap.add_argument("--cache", default=str(Path.home() / ".cache" / "flexgym"))
     provenance.add_dirty_option(ap)
     args = ap.parse_args()
-    prov = provenance.start(OUT.parents[2], args.allow_dirty)
+    prov = provenance.start(RESULTS.parents[1], args.allow_dirty)
     paths = [args.base.resolve(), args.new.resolve()]
     workers = [
         subprocess.Popen([sys.executable, "-c", WORKER, str(p), args.cache, str(args.steps)],
@@ -104,8 +105,8 @@ def main() -> None:
         }  # fmt: skip
         print(f"{kind}: base {base.min():.1f} µs (min), new {new.min():.1f} µs (min); "
               f"paired time ratio new/base {np.median(ratio):.3f}", flush=True)  # fmt: skip
-    OUT.parent.mkdir(exist_ok=True)
-    prov.write_json(OUT, out)
+    RESULTS.mkdir(exist_ok=True)
+    prov.write_json(RESULTS / f"paired_step_{out['new']['commit'][:7]}.json", out)
 
 
 if __name__ == "__main__":
