@@ -14,7 +14,9 @@ step): most iterations then cost a residual and a back-substitution, not an S an
 The β-dependent tensors are stored one contiguous block per rate (:func:`rate_tensors`), and
 once more side by side as one matrix W = [c_··0 … c_··5 | w_p k^gyr_·e(p) …], so that the
 residual's β-dependent part is one product W [β_r u; β_r β_s y_e] over long contiguous rows
-(1.4 against 2.5 µs for the reference HALE's 26 modes).
+(one loop nest instead of three; alone it ran in 1.4 against 2.5 µs for the reference HALE's 26
+modes, but the whole Eq. 14 step measured 0.98x the time under random commands and 1.00x under
+smooth ones, paired: benchmarks/results/paired_step_068438d.json).
 """
 
 from __future__ import annotations
