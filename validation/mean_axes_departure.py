@@ -5,8 +5,11 @@ airspeed envelope (20-40 m/s) in 4 of 17 evaluation episodes at `mean-axes-nonli
 none at any other column. This script flies the first of them (evaluation seed 1004, medium
 level: banked −10°, small sideslip and rates, surfaces held at trim) at `mean-axes-nonlinear`,
 `modal-nonlinear`, `nonlinear-nonlinear` (the truth) and `mean-axes-linear`, and at
-`mean-axes-nonlinear` twice more: with the fixed-point coupling update instead of the
-quasi-Newton one, and converged to 1e-6 (up to 30 passes) instead of 1e-3 (up to 4). It records
+`mean-axes-nonlinear` three times more: with the fixed-point coupling update instead of the
+quasi-Newton one, converged to 1e-6 (up to 30 passes) instead of 1e-3 (up to 4), and with the
+drift-consistent mean-axes geometry (``ModalIntegrator.frame_drift = True``: each free-free
+mode's rigid part added to the lattice, docs/hale.md "Mean-axes geometry"), the last also at
+`mean-axes-linear`. It records
 every 20th agent step's airspeed, pitch, tip deflections (right, left), coupling passes and the
 termination, so one can see where the flights part and whether the coupling scheme or its
 tolerance matters.
@@ -47,12 +50,18 @@ RUNS = [
      {"coupling": "fixed-point"}),
     ("mean-axes-nonlinear, coupling to 1e-6", "mean-axes", "nonlinear",
      {"coupling_tol": 1e-6, "max_coupling_iterations": 30}),
+    ("mean-axes-nonlinear, frame_drift=True", "mean-axes", "nonlinear", {"frame_drift": True}),
+    ("mean-axes-linear, frame_drift=True", "mean-axes", "linear", {"frame_drift": True}),
 ]  # fmt: skip
 
 
 def fly(structure: str, aero: str, options: dict | None) -> dict:
     env = gym.make("flexgym/RollRecovery-v0", structure=structure, aero=aero)
     u = env.unwrapped
+    options = dict(options or {})
+    if options.pop("frame_drift", False):  # the geometry adds each mode's rigid part
+        u.sim.integrator.frame_drift = True
+        u.trim_outputs = u.sim.reset()
     if options:  # the env's own simulation, rebuilt with other coupling settings
         u.sim = build_simulation(structure, aero=aero, sigma=1.5, pdih=0.25, dt=u.dt,
                                  cache_dir=default_cache_dir(), wake_panels=u.sim.wake_panels,
