@@ -309,13 +309,8 @@ class BatchedFlight:
                     self._fail(i, f"modal Newmark step did not converge at t = "
                                   f"{self.time[i] + self.dt:.6g}")  # fmt: skip
             return self.outputs() if outputs else None
-        np.subtract(new, self.delta, out=self._rates)
-        self._rates /= self.dt
-        if act.all():
-            self.delta[:] = new
-        else:
-            self.delta[act] = new[act]
-        d_ctrl = np.subtract(self.delta, self._trim_ctrl, out=self._d_ctrl)
+        fk.set_controls(self.dt, act, new, self._trim_ctrl, self.delta, self._d_ctrl, self._rates)
+        d_ctrl = self._d_ctrl
         if not gusty:
             with limit():  # numba threads as flexgym.threads sets them
                 fk.batch_calm_step_parallel(

@@ -44,7 +44,6 @@ class StepConstants(NamedTuple):
     gyr_pairs: np.ndarray
     gyr_weight: np.ndarray
     elastic: np.ndarray
-    rate_stack: np.ndarray
     k_stif: np.ndarray  # modal stiffness (m, m)
     phi_r: np.ndarray  # β = Φ_R u (6, m)
     f0: np.ndarray  # modal equilibrium force (m,)
@@ -166,7 +165,7 @@ def modal_pass(P, y0, u0, a0, quat0, pos0, quat_at, cx, d_ctrl, rates, thrust, g
     returns (y, u, a, iterations (−1: failed), ζ, r, lu, piv) at t_{n+1}."""
     phi_r, h = P.phi_r, P.dt
     q, kl = modal_loads(P, quat_at, cx, d_ctrl, rates, thrust, gust)
-    tensors = (P.c_by_rate, P.gyr_blocks, P.gyr_pairs, P.gyr_weight, P.elastic, P.rate_stack)
+    tensors = (P.c_by_rate, P.gyr_blocks, P.gyr_pairs, P.gyr_weight, P.elastic)
     y, u, a, it, lu, piv = modal_newmark_solve(
         P.mass, tensors, P.k_stif, phi_r, P.f0, q, y0, u0, a0, h, P.gamma, P.beta_newmark, P.tol,
         P.max_iterations, kl, P.load_damping, guess, lu, piv,
@@ -397,22 +396,28 @@ def product_rows(split, x, w, out):
 
 
 @njit(cache=True, error_model="numpy")
-def batch_calm_full(P, active, split, new, trim_ctrl, delta, y, u, a, quat, pos, time, x, cx,
-                    force, d_ctrl, rates, thrust, gust0, w, iterations, wind, euler_prev,
-                    has_prev, rows):  # fmt: skip
-    """The whole step of small batches in still air in one call: the new deflections ``new``
-    of the active members (their rates, δ and δ − δ_trim into ``rates``, ``delta``,
-    ``d_ctrl``: three numpy calls fewer per step), :func:`batch_calm_step`, the aerodynamic
-    product by loops (``split``: SplitMatrix.arrays()) and the output rows; a failed member
-    keeps its state and row (iterations −1). Returns how many active members failed or have a
-    non-finite row (0: nothing to report)."""
-    inv_dt = 1.0 / P.dt
+def set_controls(dt, active, new, trim_ctrl, delta, d_ctrl, rates):
+    """The active members' new deflections ``new``: their rates (new − δ)/Δt, then δ = new and
+    δ − δ_trim, in place (every step path calls this)."""
+    inv_dt = 1.0 / dt
     for i in range(active.shape[0]):
         if active[i]:
             for j in range(new.shape[1]):
                 rates[i, j] = (new[i, j] - delta[i, j]) * inv_dt
                 delta[i, j] = new[i, j]
                 d_ctrl[i, j] = new[i, j] - trim_ctrl[j]
+
+
+@njit(cache=True, error_model="numpy")
+def batch_calm_full(P, active, split, new, trim_ctrl, delta, y, u, a, quat, pos, time, x, cx,
+                    force, d_ctrl, rates, thrust, gust0, w, iterations, wind, euler_prev,
+                    has_prev, rows):  # fmt: skip
+    """The whole step of small batches in still air in one call: the new deflections ``new``
+    of the active members (:func:`set_controls`), :func:`batch_calm_step`, the aerodynamic
+    product by loops (``split``: SplitMatrix.arrays()) and the output rows; a failed member
+    keeps its state and row (iterations −1). Returns how many active members failed or have a
+    non-finite row (0: nothing to report)."""
+    set_controls(P.dt, active, new, trim_ctrl, delta, d_ctrl, rates)
     batch_calm_step(P, active, y, u, a, quat, pos, cx, d_ctrl, rates, thrust, gust0, w, iterations)
     r, m = x.shape[1], y.shape[1]
     out = np.empty((1, r + 3 + m))

@@ -11,12 +11,7 @@ aerodynamic model coupled monolithically, load stiffness of the trim loads); zer
 The Newmark solve keeps its LU factors of S while Newton contracts fast (S changes by O(|Δx|)
 near the solution) and can take them from the previous call (the second pass of an Eq. 14
 step): most iterations then cost a residual and a back-substitution, not an S and its LU.
-The β-dependent tensors are stored one contiguous block per rate (:func:`rate_tensors`), and
-once more side by side as one matrix W = [c_··0 … c_··5 | w_p k^gyr_·e(p) …], so that the
-residual's β-dependent part is one product W [β_r u; β_r β_s y_e] over long contiguous rows
-(one loop nest instead of three; alone it ran in 1.4 against 2.5 µs for the reference HALE's 26
-modes, but the whole Eq. 14 step measured 0.98x the time under random commands and 1.00x under
-smooth ones, paired: benchmarks/results/paired_step_068438d.json).
+The β-dependent tensors are stored one contiguous block per rate (:func:`rate_tensors`).
 """
 
 from __future__ import annotations
@@ -31,8 +26,7 @@ def rate_tensors(c: np.ndarray, k_gyr: np.ndarray | None, k_stif: np.ndarray) ->
     (c_by_rate (6, m, m): c_ilr with r first; gyr_blocks (p, m, n_e): k^gyr_il(rs) on the
     elastic columns l for the p pairs r ≤ s kept; pairs (p, 2): (r, s); pair_weight (p,): 1 on the
     diagonal, 2 off it (k^gyr is symmetric in r, s); elastic (n_e,): the columns l with
-    k^stif_ll ≠ 0, the only ones K(β) has; stacked (m, 6m + p n_e): the c_by_rate blocks and the
-    weighted gyr_blocks side by side, the residual's W). ``k_gyr`` None (mean axes): no pairs.
+    k^stif_ll ≠ 0, the only ones K(β) has). ``k_gyr`` None (mean axes): no pairs.
     """
     m = c.shape[0]
     c_by_rate = np.ascontiguousarray(np.moveaxis(c, 2, 0))
@@ -45,9 +39,7 @@ def rate_tensors(c: np.ndarray, k_gyr: np.ndarray | None, k_stif: np.ndarray) ->
     for p, (r, s) in enumerate(pairs):
         blocks[p] = k_gyr[:, elastic, r, s]
     weight = np.array([1.0 if r == s else 2.0 for r, s in pairs])
-    stacked = np.hstack([*c_by_rate, *(w * b for w, b in zip(weight, blocks, strict=True))])
-    return (c_by_rate, blocks, np.array(pairs, np.int64).reshape(-1, 2), weight, elastic,
-            np.ascontiguousarray(stacked))  # fmt: skip
+    return (c_by_rate, blocks, np.array(pairs, np.int64).reshape(-1, 2), weight, elastic)
 
 
 @njit(cache=True, fastmath=True)
@@ -65,7 +57,7 @@ def frame_rates(phi_r, u):
 @njit(cache=True, fastmath=True)
 def _rate_matrices(rates, k_stif, k_lin, c_lin, beta, y, u):
     """C(β) + C_lin, K(β) + K_lin and g = ∂(C u + K y)/∂β (m, 6): c_ilr u_l + 2 k_ilrs β_s y_l."""
-    c_by_rate, blocks, pairs, weight, elastic, _ = rates
+    c_by_rate, blocks, pairs, weight, elastic = rates
     m, ne = y.shape[0], elastic.shape[0]
     cb = c_lin.copy()
     kb = k_stif + k_lin
@@ -123,28 +115,34 @@ def modal_residual_jacobian(mass, rates, k_stif, phi_r, f0, q, y, u, a, c0, c1, 
 @njit(cache=True, fastmath=True)
 def modal_residual(mass, rates, k_stif, phi_r, f0, q, y, u, a, k_lin, c_lin):
     """The residual alone (no iteration matrix): M a + (C(β) + C_lin) u + (K(β) + K_lin) y + f0
-    − q, the β-dependent part as W [β_r u; β_r β_s y_e] (module docstring)."""
-    pairs, elastic, stacked = rates[2], rates[4], rates[5]
+    − q."""
+    c_by_rate, blocks, pairs, weight, elastic = rates
     beta = frame_rates(phi_r, u)
     m, ne = y.shape[0], elastic.shape[0]
-    z = np.empty(stacked.shape[1])
-    for r in range(6):
-        for l in range(m):
-            z[r * m + l] = beta[r] * u[l]
-    k = 6 * m
-    for p in range(pairs.shape[0]):
-        bp = beta[pairs[p, 0]] * beta[pairs[p, 1]]
-        for e in range(ne):
-            z[k + e] = bp * y[elastic[e]]
-        k += ne
     res = f0 - q
     for i in range(m):
         acc = 0.0
         for l in range(m):
             acc += mass[i, l] * a[l] + c_lin[i, l] * u[l] + (k_stif[i, l] + k_lin[i, l]) * y[l]
-        for j in range(z.shape[0]):
-            acc += stacked[i, j] * z[j]
         res[i] += acc
+    for r in range(6):
+        br = beta[r]
+        cr = c_by_rate[r]
+        for i in range(m):
+            acc = 0.0
+            for l in range(m):
+                acc += cr[i, l] * u[l]
+            res[i] += br * acc
+    if blocks.shape[0] > 0:
+        ye = y[elastic]  # the elastic coordinates (K(β) has no rigid columns)
+        for p in range(blocks.shape[0]):
+            bp = weight[p] * beta[pairs[p, 0]] * beta[pairs[p, 1]]
+            kp = blocks[p]
+            for i in range(m):
+                acc = 0.0
+                for e in range(ne):
+                    acc += kp[i, e] * ye[e]
+                res[i] += bp * acc
     return res
 
 
