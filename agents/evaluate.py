@@ -26,14 +26,7 @@ import flexgym  # noqa: F401  (registers the ids)
 from agents.classical import GLA_ID, ROLL_ID
 from agents.fidelities import fidelity_kwargs
 from agents.policies import STUDY_KWARGS, RLPolicy, classical_policy, open_loop, rl_runs
-
-ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "agents" / "results"
-TASKS = {"roll": ROLL_ID, "gla": GLA_ID}
-EVAL_SEED = 1000  # evaluation episodes use seeds EVAL_SEED + i (training used 0-2 and 10000+)
-RECOVERED_DEG = 1.0
-#: the largest excursions of an episode that run_episode records
-EXCURSIONS = ("altitude_excursion_m", "pitch_excursion_deg", "max_tip_deflection_m")
+from agents.study import EVAL_SEED, EXCURSIONS, RECOVERED_DEG, RESULTS, TASKS
 
 
 def make_env(env_id: str, fidelity: str, **env_kwargs) -> gym.Env:

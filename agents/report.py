@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 from rliable import metrics
 
-from agents.evaluate import EXCURSIONS, RESULTS, ROOT, TASKS
 from agents.policies import TRAINED
+from agents.study import EXCURSIONS, RESULTS, ROOT, TASKS
 
 DOC = ROOT / "docs" / "agents.md"
 FIGURES = ROOT / "docs" / "figures"
