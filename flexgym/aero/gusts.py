@@ -253,7 +253,9 @@ class OneMinusCosineGust(FrozenGust):
     the peak; the gust length is 2H). This constructor takes U_ds directly and accepts any
     H > 0 (HALE studies use U_ds as a fraction of the flight speed, docs/references.md#E1);
     :meth:`from_cs25` applies the regulatory amplitude and the 9-107 m range. ``amplitude``
-    may be negative (a down-gust along ``direction``). Other arguments: :class:`FrozenGust`.
+    may be negative (a down-gust along ``direction``). ``placement``: the frozen-gust keywords
+    ``front_position``, ``flight_direction``, ``wind`` of :class:`FrozenGust`, which alone
+    defines them (an unknown keyword is a TypeError there).
     """
 
     def __init__(
@@ -261,14 +263,9 @@ class OneMinusCosineGust(FrozenGust):
         amplitude: float,
         gradient: float,
         direction: ArrayLike3,
-        *,
-        front_position: ArrayLike3 = (0.0, 0.0, 0.0),
-        flight_direction: ArrayLike3 = (1.0, 0.0, 0.0),
-        wind: ArrayLike3 = (0.0, 0.0, 0.0),
+        **placement: ArrayLike3,
     ) -> None:
-        super().__init__(
-            direction, front_position=front_position, flight_direction=flight_direction, wind=wind
-        )
+        super().__init__(direction, **placement)
         self.amplitude = _finite(amplitude, "gust amplitude U_ds")
         self.gradient = _positive(gradient, "gust gradient H")
 
@@ -293,9 +290,7 @@ class OneMinusCosineGust(FrozenGust):
         *,
         alleviation_factor: float = 1.0,
         density_ratio: float = 1.0,
-        front_position: ArrayLike3 = (0.0, 0.0, 0.0),
-        flight_direction: ArrayLike3 = (1.0, 0.0, 0.0),
-        wind: ArrayLike3 = (0.0, 0.0, 0.0),
+        **placement: ArrayLike3,
     ) -> OneMinusCosineGust:
         """1-cos gust with the CS-25.341(a) design velocity, see :func:`design_gust_velocity`.
 
@@ -304,14 +299,7 @@ class OneMinusCosineGust(FrozenGust):
         u_ds = design_gust_velocity(
             gradient, altitude, alleviation_factor=alleviation_factor, density_ratio=density_ratio
         )
-        return cls(
-            u_ds,
-            gradient,
-            direction,
-            front_position=front_position,
-            flight_direction=flight_direction,
-            wind=wind,
-        )
+        return cls(u_ds, gradient, direction, **placement)
 
     def __repr__(self) -> str:
         return (
@@ -323,21 +311,16 @@ class OneMinusCosineGust(FrozenGust):
 class SharpEdgedGust(FrozenGust):
     """Sharp-edged (step) gust: U(s) = U0 for s >= 0, else 0 (Kussner-function tests).
 
-    ``amplitude`` U0 [m/s]; other arguments as :class:`FrozenGust`. U(0) = U0.
+    ``amplitude`` U0 [m/s]; ``placement`` as :class:`FrozenGust`. U(0) = U0.
     """
 
     def __init__(
         self,
         amplitude: float,
         direction: ArrayLike3,
-        *,
-        front_position: ArrayLike3 = (0.0, 0.0, 0.0),
-        flight_direction: ArrayLike3 = (1.0, 0.0, 0.0),
-        wind: ArrayLike3 = (0.0, 0.0, 0.0),
+        **placement: ArrayLike3,
     ) -> None:
-        super().__init__(
-            direction, front_position=front_position, flight_direction=flight_direction, wind=wind
-        )
+        super().__init__(direction, **placement)
         self.amplitude = _finite(amplitude, "gust amplitude U0")
 
     def profile(self, s: np.ndarray) -> np.ndarray:

@@ -75,6 +75,7 @@ __all__ = [
     "dryden_record",
     "von_karman_record",
     "FrozenTurbulence",
+    "SpectralTurbulence",
     "VonKarmanTurbulence",
     "DrydenTurbulence",
     "turbulence_field",
@@ -253,7 +254,8 @@ class FrozenTurbulence(FrozenGust):
 
     ``samples`` [m/s] on s = 0, ds, ..., (n-1) ds; U = 0 outside. ``ramp_length`` [m] >= 0
     multiplies the record by (1 - cos(pi s / ramp_length)) / 2 for s < ramp_length.
-    Other arguments as :class:`~flexgym.aero.gusts.FrozenGust`.
+    ``placement`` (``front_position``, ``flight_direction``, ``wind``) as
+    :class:`~flexgym.aero.gusts.FrozenGust`.
     """
 
     def __init__(
@@ -263,13 +265,9 @@ class FrozenTurbulence(FrozenGust):
         direction: ArrayLike3,
         *,
         ramp_length: float = 0.0,
-        front_position: ArrayLike3 = (0.0, 0.0, 0.0),
-        flight_direction: ArrayLike3 = (1.0, 0.0, 0.0),
-        wind: ArrayLike3 = (0.0, 0.0, 0.0),
+        **placement: ArrayLike3,
     ) -> None:
-        super().__init__(
-            direction, front_position=front_position, flight_direction=flight_direction, wind=wind
-        )
+        super().__init__(direction, **placement)
         u = np.array(samples, dtype=float)
         if u.ndim != 1 or u.size < 2 or not np.all(np.isfinite(u)):
             raise ValueError("samples must be a finite 1-D array of at least 2 values")
@@ -309,15 +307,19 @@ def _deprecated_sigma(self) -> float:
     return self.intensity
 
 
-class DrydenTurbulence(FrozenTurbulence):
-    """Frozen Dryden turbulence component (MIL-HDBK-1797B / MIL-F-8785C spectra).
+class SpectralTurbulence(FrozenTurbulence):
+    """A frozen record of one turbulence component drawn from a spectrum: the constructor that
+    :class:`DrydenTurbulence` and :class:`VonKarmanTurbulence` share.
 
-    Parameters: ``intensity`` RMS intensity [m/s] (>= 0); ``direction`` unit gust direction in G;
-    ``component`` selects the spectrum form ("vertical"/"lateral" or "longitudinal");
-    ``length_scale`` L [m] (default 533.4 m = 1750 ft); ``record_length`` [m] and ``ds`` [m]
-    the grid; ``seed``; the rest as :class:`FrozenTurbulence`.
+    Parameters: ``intensity`` RMS intensity σ_w [m/s] (>= 0); ``direction`` unit gust
+    direction in G; ``component`` selects the spectrum form ("vertical"/"lateral" or
+    "longitudinal"); ``length_scale`` L [m] (None: the subclass's ``default_length_scale``);
+    ``record_length`` [m] and ``ds`` [m] the grid; ``seed``; ``ramp_length`` and ``placement``
+    as :class:`FrozenTurbulence`. A subclass gives the spectrum (:meth:`psd`) and the draw of
+    its record (:meth:`_draw`).
     """
 
+    default_length_scale: float
     sigma = _deprecated_sigma
 
     def __init__(
@@ -326,79 +328,63 @@ class DrydenTurbulence(FrozenTurbulence):
         direction: ArrayLike3,
         *,
         component: Component = "vertical",
-        length_scale: float = DRYDEN_L_DEFAULT,
+        length_scale: float | None = None,
         record_length: float = 20000.0,
         ds: float = 0.25,
         seed: object = None,
         ramp_length: float = 0.0,
-        front_position: ArrayLike3 = (0.0, 0.0, 0.0),
-        flight_direction: ArrayLike3 = (1.0, 0.0, 0.0),
-        wind: ArrayLike3 = (0.0, 0.0, 0.0),
+        **placement: ArrayLike3,
     ) -> None:
         self.intensity = _check_intensity(intensity)
-        self.length_scale = _positive(length_scale, "length scale L")
+        scale = self.default_length_scale if length_scale is None else length_scale
+        self.length_scale = _positive(scale, "length scale L")
         self.component = _check_component(component)
-        n = _n_samples(record_length, ds)
-        u = dryden_record(n, ds, self.intensity, self.length_scale, component, seed)
-        super().__init__(
-            u,
-            ds,
-            direction,
-            ramp_length=ramp_length,
-            front_position=front_position,
-            flight_direction=flight_direction,
-            wind=wind,
-        )
+        samples = self._draw(_n_samples(record_length, ds), ds, seed)
+        super().__init__(samples, ds, direction, ramp_length=ramp_length, **placement)
+
+    def _draw(self, n: int, ds: float, seed: object) -> np.ndarray:
+        """The record U(s_j), j < n, of this component (σ_w, L and component already set)."""
+        raise NotImplementedError
 
     def psd(self, omega: np.ndarray) -> np.ndarray:
         """Analytic one-sided PSD of this component, Phi(Omega)."""
+        raise NotImplementedError
+
+
+class DrydenTurbulence(SpectralTurbulence):
+    """Frozen Dryden turbulence component (MIL-HDBK-1797B / MIL-F-8785C spectra).
+
+    Parameters as :class:`SpectralTurbulence`; ``length_scale`` default 533.4 m (1750 ft).
+    """
+
+    default_length_scale = DRYDEN_L_DEFAULT
+
+    def _draw(self, n: int, ds: float, seed: object) -> np.ndarray:
+        return dryden_record(n, ds, self.intensity, self.length_scale, self.component, seed)
+
+    def psd(self, omega: np.ndarray) -> np.ndarray:
         return dryden_psd(omega, self.intensity, self.length_scale, self.component)  # type: ignore[arg-type]
 
 
-class VonKarmanTurbulence(FrozenTurbulence):
+class VonKarmanTurbulence(SpectralTurbulence):
     """Frozen von Karman turbulence component (CS/FAR-25 App. G, MIL-HDBK-1797B spectra).
 
-    Parameters as :class:`DrydenTurbulence`, with ``length_scale`` default 762 m (2500 ft)
+    Parameters as :class:`SpectralTurbulence`, with ``length_scale`` default 762 m (2500 ft),
     and ``gaussian`` as :func:`von_karman_record`.
     """
 
-    sigma = _deprecated_sigma
+    default_length_scale = VON_KARMAN_L_DEFAULT
 
-    def __init__(
-        self,
-        intensity: float,
-        direction: ArrayLike3,
-        *,
-        component: Component = "vertical",
-        length_scale: float = VON_KARMAN_L_DEFAULT,
-        record_length: float = 20000.0,
-        ds: float = 0.25,
-        seed: object = None,
-        gaussian: bool = False,
-        ramp_length: float = 0.0,
-        front_position: ArrayLike3 = (0.0, 0.0, 0.0),
-        flight_direction: ArrayLike3 = (1.0, 0.0, 0.0),
-        wind: ArrayLike3 = (0.0, 0.0, 0.0),
-    ) -> None:
-        self.intensity = _check_intensity(intensity)
-        self.length_scale = _positive(length_scale, "length scale L")
-        self.component = _check_component(component)
-        n = _n_samples(record_length, ds)
-        u = von_karman_record(
-            n, ds, self.intensity, self.length_scale, component, seed, gaussian=gaussian
-        )
-        super().__init__(
-            u,
-            ds,
-            direction,
-            ramp_length=ramp_length,
-            front_position=front_position,
-            flight_direction=flight_direction,
-            wind=wind,
-        )
+    def __init__(self, intensity: float, direction: ArrayLike3, *, gaussian: bool = False,
+                 **options) -> None:  # fmt: skip
+        self.gaussian = bool(gaussian)
+        super().__init__(intensity, direction, **options)
+
+    def _draw(self, n: int, ds: float, seed: object) -> np.ndarray:
+        return von_karman_record(n, ds, self.intensity, self.length_scale, self.component, seed,
+                                 gaussian=self.gaussian)  # fmt: skip
 
     def psd(self, omega: np.ndarray) -> np.ndarray:
-        """Analytic one-sided PSD of this component, Phi(Omega)."""
         return von_karman_psd(omega, self.intensity, self.length_scale, self.component)  # type: ignore[arg-type]
 
 
