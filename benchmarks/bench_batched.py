@@ -33,8 +33,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's flexgym
 
 from flexgym import provenance, threads  # noqa: E402
-from flexgym.aeroelastic import batched_flight as bf  # noqa: E402
-from flexgym.aeroelastic import flight_kernels as fk  # noqa: E402
+from flexgym.linear import batched_flight as bf  # noqa: E402
+from flexgym.linear import flight_kernels as fk  # noqa: E402
 from flexgym.scenarios.hale import build_simulation  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "batched.json"

@@ -32,8 +32,8 @@ from threadpoolctl import threadpool_limits
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's flexgym
 
 from flexgym import provenance  # noqa: E402
-from flexgym.aeroelastic import batched_flight as bf  # noqa: E402
-from flexgym.aeroelastic import flight_kernels as fk  # noqa: E402
+from flexgym.linear import batched_flight as bf  # noqa: E402
+from flexgym.linear import flight_kernels as fk  # noqa: E402
 from flexgym.scenarios.hale import build_simulation  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "batched_bound.json"
@@ -41,7 +41,7 @@ OUT = Path(__file__).resolve().parent / "results" / "batched_bound.json"
 
 def multiply_adds(b: bf.BatchedFlight) -> dict[str, int]:
     """Multiply-adds of each piece of one aircraft-step, from the kernels' loops
-    (structure/modal_kernels.py, aeroelastic/flight_kernels.py) and the model's shapes."""
+    (structure/modal_kernels.py, linear/flight_kernels.py) and the model's shapes."""
     P = b._P
     m, ne, p = P.mass.shape[0], P.elastic.size, P.gyr_blocks.shape[0]
     nc, ng = P.control_forces.shape[1], P.gust_forces.shape[1]

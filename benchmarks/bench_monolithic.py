@@ -21,8 +21,8 @@ import time
 from pathlib import Path
 
 from flexgym import provenance
-from flexgym.aeroelastic.monolithic import build_monolithic
-from flexgym.aeroelastic.stability import modes
+from flexgym.linear.monolithic import build_monolithic
+from flexgym.linear.stability import modes
 from flexgym.scenarios.hale import build_simulation
 from flexgym.scenarios.root_locus import root_locus
 

@@ -25,8 +25,8 @@ import gymnasium as gym
 import numpy as np
 
 from flexgym.aeroelastic.coupled import CoupledSimulation, FlightOutputs
-from flexgym.aeroelastic.fidelity import check_fidelity
 from flexgym.aircraft.hale import SEMI_SPAN
+from flexgym.fidelity import check_fidelity
 from flexgym.scenarios.hale import build_simulation
 
 DIFFICULTIES = ("easy", "medium", "hard")

@@ -29,7 +29,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from flexgym.aeroelastic.batched_flight import BatchedFlight, MemberFlight, outputs_from_row
+from flexgym.linear.batched_flight import BatchedFlight, MemberFlight, outputs_from_row
 
 #: the fidelities that have a batched simulation
 BATCHED_AERO = ("linear", "reduced")

@@ -252,7 +252,7 @@ def _simulate(args: argparse.Namespace) -> int:
 def _stability(args: argparse.Namespace) -> int:
     import time
 
-    from flexgym.aeroelastic.stability import mode_table, plot_modes
+    from flexgym.linear.stability import mode_table, plot_modes
     from flexgym.scenarios.hale import hale_stability
 
     t0 = time.perf_counter()

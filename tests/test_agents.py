@@ -21,8 +21,9 @@ if str(ROOT) not in sys.path:  # agents/ is a top-level folder of the repository
     sys.path.insert(0, str(ROOT))
 
 from agents.classical import GLA_ID, ROLL_ID  # noqa: E402
-from agents.evaluate import RESULTS, make_env, run_episode  # noqa: E402
+from agents.evaluate import make_env, run_episode  # noqa: E402
 from agents.policies import TRAINED, RLPolicy, classical_policy, open_loop  # noqa: E402
+from agents.study import RESULTS  # noqa: E402
 from agents.train import train  # noqa: E402
 
 SMOKE_YML = """

@@ -1,4 +1,4 @@
-"""Batched Eq. 14 flight (flexgym.aeroelastic.batched_flight) against N single flights.
+"""Batched Eq. 14 flight (flexgym.linear.batched_flight) against N single flights.
 
 Reference: N independent LinearAeroSimulation's (the batch of one each) flown with the same
 starts, controls, thrust and gusts; the single step itself replays the Python-level step it
@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from flexgym.aero.gusts import OneMinusCosineGust
-from flexgym.aeroelastic import batched_flight
-from flexgym.aeroelastic.batched_flight import BatchedFlight
+from flexgym.linear import batched_flight
+from flexgym.linear.batched_flight import BatchedFlight
 from flexgym.scenarios.hale import build_simulation
 
 sys.path.insert(0, str(Path(__file__).parent / "data"))

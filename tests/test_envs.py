@@ -21,7 +21,7 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import flexgym  # noqa: F401  (registers the ids)
-from flexgym.aeroelastic.fidelity import STRUCTURES
+from flexgym.fidelity import STRUCTURES
 from flexgym.structure import ConvergenceError
 
 SMALL = {"n_elements_semispan": 4}

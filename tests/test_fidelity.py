@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from flexgym.aeroelastic.fidelity import STRUCTURES
+from flexgym.fidelity import STRUCTURES
 from flexgym.scenarios.hale import build_simulation
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flexgym import fidelity
 from flexgym.aero.gusts import OneMinusCosineGust
-from flexgym.aeroelastic import fidelity
 from flexgym.aeroelastic.trim import level_flight_kinematics
 from flexgym.aircraft.hale import GRAVITY, WING_MASS
 from flexgym.scenarios.hale import build_simulation

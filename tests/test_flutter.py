@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexgym.aeroelastic.stability import continuous, discrete_eigenvalues
 from flexgym.aircraft.patil_wing import build_patil_wing
+from flexgym.linear.stability import continuous, discrete_eigenvalues
 from flexgym.scenarios.flutter import PATIL_2001, clamped_wing_system, flutter_sweep
 from flexgym.structure.linear import clamped_modes
 

@@ -17,9 +17,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
-from flexgym.aeroelastic.monolithic import mirror_map
 from flexgym.aircraft.cantilever_wing import build_cantilever_wing, uniform_section
 from flexgym.aircraft.goland_wing import GOLAND, build_goland_wing
+from flexgym.linear.monolithic import mirror_map
 from flexgym.scenarios.flutter import GOLAND_1945, flutter_sweep, followed_modes
 from flexgym.structure.linear import clamped_modes
 

@@ -133,3 +133,49 @@ def test_not_an_aircraft_is_named():
     with pytest.raises(TypeError, match=r"lacks \['aero_map', 'reference_node'"):
         check_aircraft(type("Wing", (), {"model": None, "right_wing": [], "left_wing": [],
                                          "thrust_nodes": []})())  # fmt: skip
+
+
+def aliases() -> dict[str, str]:
+    """Old module -> new module, from the deprecated-alias table of docs/architecture.md."""
+    text = DOC.read_text()
+    return dict(re.findall(r"^\|\s*`(flexgym[\w.]*)`\s*\|\s*`(flexgym[\w.]*)`\s*\|", text, re.M))
+
+
+def test_every_alias_is_its_new_module_and_warns():
+    """Reference: the alias table of docs/architecture.md. Each old path, imported in a fresh
+    interpreter, warns and gives the very module object of its new path (not a copy)."""
+    import subprocess
+    import sys
+
+    table = aliases()
+    assert len(table) >= 8, "alias table not found"
+    code = ("import importlib, sys, warnings\n"
+            "warnings.simplefilter('error', DeprecationWarning)\n"
+            f"table = {table!r}\n"
+            "for old, new in table.items():\n"
+            "    target = importlib.import_module(new)\n"
+            "    try:\n"
+            "        importlib.import_module(old)\n"
+            "    except DeprecationWarning as w:\n"
+            "        assert new in str(w), (old, str(w))\n"
+            "    else:\n"
+            "        raise AssertionError(f'{old} did not warn')\n"
+            "    warnings.simplefilter('ignore', DeprecationWarning)\n"
+            "    sys.modules.pop(old, None)\n"
+            "    assert importlib.import_module(old) is target, old\n"
+            "    warnings.simplefilter('error', DeprecationWarning)\n"
+            "print('ok')\n")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
+    files = {m for m, p in modules().items() if "\nmoved_module(__name__" in p.read_text()}
+    assert files == set(table), f"alias files and the table differ: {files ^ set(table)}"
+
+
+def test_no_module_imports_an_alias():
+    """An alias loads its target by name, hidden from the layer check: the package must import
+    the new paths only."""
+    mods = modules()
+    old = set(aliases())
+    bad = [f"{name} imports {target}" for name, path in mods.items() if name not in old
+           for _, target in imported(name, path, set(mods) | old) if target in old]  # fmt: skip
+    assert not bad, bad

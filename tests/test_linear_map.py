@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flexgym.aeroelastic.linear_map import _flat, vertex_jacobians
+from flexgym.linear.vertex_map import _flat, vertex_jacobians
 from flexgym.scenarios.hale import build_simulation
 
 

@@ -1,4 +1,4 @@
-"""Monolithic linear system (flexgym.aeroelastic.monolithic) against the nonlinear model.
+"""Monolithic linear system (flexgym.linear.monolithic) against the nonlinear model.
 
 References: the nonlinear coupled simulation (beam + UVLM in G, strongly coupled) about the
 same trim, for responses; the structure's own load kernel for the force transfer; finite
@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 
 from flexgym.aero.gusts import OneMinusCosineGust
-from flexgym.aeroelastic import monolithic as mono
 from flexgym.aeroelastic.coupled import CoupledSimulation
 from flexgym.aircraft.hale import build_hale
+from flexgym.linear import monolithic as mono
 from flexgym.scenarios.hale import trim_hale
 from flexgym.structure import NodalLoads
 from flexgym.structure.assembly import Assembler, scatter
@@ -136,7 +136,7 @@ def test_force_transfer_is_the_structure_load_kernel(case):
     bf = (lf @ summ + lm @ summ @ arm) @ f0.ravel()
     assert np.abs(bf - q0).max() < 1e-10 * np.abs(q0).max()
     # geometric part: K_fixed (kernel, loads held) + moving arms
-    from flexgym.aeroelastic.linear_map import vertex_jacobians
+    from flexgym.linear.vertex_map import vertex_jacobians
     from flexgym.structure.linear import tangent_matrices
 
     ns = model.n_struct

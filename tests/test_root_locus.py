@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from flexgym.aeroelastic.stability import modes as stability_modes
+from flexgym.linear.stability import modes as stability_modes
 from flexgym.scenarios.hale import hale_stability
 from flexgym.scenarios.root_locus import root_locus
 

@@ -1,4 +1,4 @@
-"""Eigenvalues of the monolithic system (flexgym.aeroelastic.stability).
+"""Eigenvalues of the monolithic system (flexgym.linear.stability).
 
 References: a dense generalized eigensolve of the same (small) pencil for the shift-invert
 solver; the linear system's own free response for the continuous-time mapping; flight-dynamics
@@ -13,15 +13,15 @@ import pytest
 import scipy.linalg as sla
 
 from flexgym.aeroelastic.coupled import CoupledSimulation
-from flexgym.aeroelastic.monolithic import build_monolithic
-from flexgym.aeroelastic.stability import (
+from flexgym.aircraft.hale import build_hale
+from flexgym.linear.equilibration import equilibration
+from flexgym.linear.monolithic import build_monolithic
+from flexgym.linear.stability import (
     StabilityError,
     continuous,
     discrete_eigenvalues,
-    equilibration,
     modes,
 )
-from flexgym.aircraft.hale import build_hale
 from flexgym.scenarios.hale import trim_hale
 
 

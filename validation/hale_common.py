@@ -29,7 +29,7 @@ from flexgym.structure import BeamState  # noqa: E402
 RESULTS = ROOT / "validation" / "results"
 FIGURES = ROOT / "docs" / "figures"
 
-from flexgym.aeroelastic.fidelity import (  # noqa: E402
+from flexgym.fidelity import (  # noqa: E402
     modal_model,
     structure_integrator,
 )

@@ -4,7 +4,7 @@ Cases: σ in {1.5, 1.75, 2, 5, 10, 25, 50, 100, 500, 1000, 5000} at pdih = 1/4, 
 {0, 1/8, 1/4, 3/8, 1/2} at σ = 1.5 and 5000; V = 30 m/s, 16 elements per semi-span, M = 4,
 Δt = 0.05 s, a wake of 20 rows (30 main-wing chords). Each case: trim (the fidelity factory),
 monolithic system about it, the 50 eigenvalues nearest z = 1 by shift-invert, modes named from
-their eigenvectors (flexgym.aeroelastic.stability). Writes validation/results/root_locus.json
+their eigenvectors (flexgym.linear.stability). Writes validation/results/root_locus.json
 and docs/figures/root_locus_sigma.png, root_locus_pdih.png. ``--elements N`` for a quick run.
 """
 

@@ -1,7 +1,7 @@
 """What every flight simulation shares: input checks, the start state, air data, marching.
 
 Used by :class:`~flexgym.aeroelastic.coupled.CoupledSimulation` (nonlinear aerodynamics) and
-:class:`~flexgym.aeroelastic.linear_flight.LinearAeroSimulation` (Eq. 14), so that both accept and
+:class:`~flexgym.linear.flight.LinearAeroSimulation` (Eq. 14), so that both accept and
 reject the same inputs and start from the same state.
 """
 

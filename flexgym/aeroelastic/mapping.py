@@ -1,13 +1,6 @@
-"""Moved to :mod:`flexgym.coupling.mapping` (below both the engine and the aircraft builders).
+"""Moved to :mod:`flexgym.coupling.mapping` (below both the engine and the aircraft builders);
+this alias is kept for one release and warns on import."""
 
-This alias is kept for one version and warns on import.
-"""
+from flexgym.deprecation import moved_module
 
-import warnings
-
-from flexgym.coupling.mapping import AeroStructureMap, SurfaceAttachment
-
-warnings.warn("flexgym.aeroelastic.mapping moved to flexgym.coupling.mapping",
-              DeprecationWarning, stacklevel=2)  # fmt: skip
-
-__all__ = ["AeroStructureMap", "SurfaceAttachment"]
+moved_module(__name__, "flexgym.coupling.mapping")

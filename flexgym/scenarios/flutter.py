@@ -1,7 +1,7 @@
 """Flutter and divergence of a clamped wing by a speed sweep of the monolithic clamped system.
 
 At each speed V the clamped wing (undeformed, α = 0, no gravity) gets its own monolithic
-system (:func:`flexgym.aeroelastic.monolithic.build_clamped_system`) with the time step tied to
+system (:func:`flexgym.linear.monolithic.build_clamped_system`) with the time step tied to
 the lattice, Δt = c / (M V) (one chordwise panel per step, the wake panels as long as the bound
 ones) and a wake of ``wake_chords`` chords (``wake_chords`` · M rows). The structural modes are
 followed from their in-vacuo frequencies and shapes at the first speed: at each speed, the
@@ -28,11 +28,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flexgym.aeroelastic.monolithic import MonolithicSystem, build_clamped_system, mirror_map
-from flexgym.aeroelastic.stability import continuous, discrete_eigenvalues
 from flexgym.aircraft.cantilever_wing import CantileverWing, cantilever_aero_map
 from flexgym.aircraft.goland_wing import RHO_GOLAND, build_goland_wing
 from flexgym.aircraft.patil_wing import build_patil_wing
+from flexgym.linear.monolithic import MonolithicSystem, build_clamped_system, mirror_map
+from flexgym.linear.stability import continuous, discrete_eigenvalues
 from flexgym.structure.linear import clamped_modes
 
 __all__ = ["FlutterResult", "flutter_sweep", "clamped_wing_system", "followed_modes", "WINGS",

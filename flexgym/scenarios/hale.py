@@ -3,7 +3,7 @@ validation scripts and the Gymnasium environments use.
 
 * :func:`trim_hale`: level-flight trim at the paper's flight condition (30 m/s, ρ = 0.0899 kg/m³);
 * :func:`build_simulation`: a trimmed HALE simulation at a fidelity (structure, aero), through
-  :func:`flexgym.aeroelastic.fidelity.flight_simulation` (with its trim/mode cache);
+  :func:`flexgym.fidelity.flight_simulation` (with its trim/mode cache);
 * :func:`hale_stability`: the eigenvalues of its monolithic linear system.
 """
 
@@ -12,15 +12,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from flexgym.aeroelastic.coupled import CoupledSimulation
-from flexgym.aeroelastic.fidelity import (
-    check_count,
-    check_fidelity,
-    check_gravity,
-    check_positive,
-    flight_simulation,
-)
-from flexgym.aeroelastic.monolithic import MonolithicSystem, build_monolithic
-from flexgym.aeroelastic.stability import Mode, modes
 from flexgym.aeroelastic.trim import TrimResult, trim_level_flight
 from flexgym.aircraft.hale import (
     AIR_DENSITY,
@@ -30,6 +21,15 @@ from flexgym.aircraft.hale import (
     build_hale,
 )
 from flexgym.constants import GRAVITY
+from flexgym.fidelity import (
+    check_count,
+    check_fidelity,
+    check_gravity,
+    check_positive,
+    flight_simulation,
+)
+from flexgym.linear.monolithic import MonolithicSystem, build_monolithic
+from flexgym.linear.stability import Mode, modes
 
 __all__ = ["build_simulation", "hale_stability", "trim_hale"]
 
@@ -64,7 +64,7 @@ def build_simulation(
     """Trimmed HALE simulation (not yet reset: call ``reset()``, optionally with a bank angle).
 
     ``sigma``: the stiffness factor σ; ``pdih``: the dihedral fraction; ``structure`` and
-    ``aero``: the fidelity (:data:`flexgym.aeroelastic.fidelity.STRUCTURES`, ``AERODYNAMICS``).
+    ``aero``: the fidelity (:data:`flexgym.fidelity.STRUCTURES`, ``AERODYNAMICS``).
     Every argument is checked before any trim is computed. ``simulation_options`` go to
     :class:`CoupledSimulation` (``gust``, ``wake_panels``, ``max_coupling_iterations``, ...).
     """

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from flexgym.aeroelastic.stability import Mode
+from flexgym.linear.stability import Mode
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """Write tests/data/linear_flight_replay.npz: Eq. 14 flights recorded with the Python-level step
-that the compiled step (flexgym/aeroelastic/flight_kernels.py) replaced (commit 9728ca3).
+that the compiled step (flexgym/linear/flight_kernels.py) replaced (commit 9728ca3).
 
 Each case: the HALE at 4 elements per semi-span (σ = 1.5), banked, sideslipping and rotating
 at the start, 40 steps of sinusoidal aileron / elevator / rudder commands and a thrust step;
