@@ -26,7 +26,8 @@ import flexgym  # noqa: F401  (registers the ids)
 from agents.classical import GLA_ID, ROLL_ID
 from agents.fidelities import fidelity_kwargs
 from agents.policies import STUDY_KWARGS, RLPolicy, classical_policy, open_loop, rl_runs
-from agents.study import EVAL_SEED, EXCURSIONS, RECOVERED_DEG, RESULTS, TASKS
+from agents.study import EVAL_SEED, EXCURSIONS, RECOVERED_DEG, RESULTS, ROOT, TASKS
+from flexgym import provenance
 
 
 def make_env(env_id: str, fidelity: str, **env_kwargs) -> gym.Env:
@@ -147,12 +148,25 @@ def evaluate_cell(
     """Fly one (task, fidelity, controller) cell and write it; returns the file."""
     env_id = TASKS[task]
     path = out_dir / f"{task}__{fidelity}__{name}.json"
-    # members already flown with this many episodes are kept (seeds are added as they finish)
+    stamp = provenance.commit_stamp(ROOT)
     old = json.loads(path.read_text()) if path.exists() else {"runs": {}, "wall_time_s": 0.0}
-    # episodes already flown are kept (same seeds, deterministic): members and episodes are
-    # added as seeds finish training or the count grows
-    runs = {k: v[:episodes] for k, v in old["runs"].items() if k in members}
-    if all(len(runs.get(k, [])) == episodes for k in members):
+    old_stamps = old.get("provenance", {})
+    # episodes already flown are kept (same seeds, deterministic) when the code that flew them is
+    # the code now: members and episodes are added as seeds finish training or the count grows
+    runs, stamps = {}, {}
+    for label in members:
+        was = old_stamps.get(label)
+        if (
+            label in old["runs"]
+            and was
+            and not was["git_dirty"]
+            and not stamp["git_dirty"]
+            and not provenance.source_differs(ROOT, was["git_commit"], stamp["git_commit"])
+        ):
+            runs[label], stamps[label] = old["runs"][label][:episodes], was
+        else:
+            runs[label], stamps[label] = [], stamp
+    if all(len(runs[k]) == episodes for k in members):
         return path
     env = make_env(env_id, fidelity)
     start = time.perf_counter()
@@ -179,6 +193,8 @@ def evaluate_cell(
         "eval_seeds": [EVAL_SEED + i for i in range(episodes)],
         "wall_time_s": round(old["wall_time_s"] + time.perf_counter() - start, 1),
         "runs": runs,
+        # per member: the commit whose code flew its episodes (tests/test_replay.py checks it)
+        "provenance": stamps,
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     # atomic: a reader (the report, another worker) sees the old cell or the new one, never half
@@ -211,7 +227,9 @@ def main(argv: list[str] | None = None) -> None:
         "(agents/scale_out.py); default: one process, cell after cell",
     )
     p.add_argument("--workers", type=int, default=2, help="local cluster processes (default 2)")
+    provenance.add_dirty_option(p)
     a = p.parse_args(argv)
+    provenance.start(ROOT, a.allow_dirty)  # refuse before any work on a dirty tree
     if a.workers < 1:
         p.error(f"--workers must be >= 1, got {a.workers}")
     import torch
@@ -238,7 +256,7 @@ def main(argv: list[str] | None = None) -> None:
     if not a.no_report:
         from agents.report import write_report
 
-        write_report()
+        write_report(a.allow_dirty)
 
 
 #: episodes per cell member, [fast fidelity or not][RL member or not]: what the shared 2-core

@@ -38,7 +38,6 @@ Run ``python -m agents.gust_bound`` (writes agents/results/gust_bound.json).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import gymnasium as gym
@@ -51,6 +50,7 @@ import flexgym  # noqa: F401  (registers the ids)
 from agents.classical import GLA_ID
 from agents.fidelities import fidelity_kwargs
 from agents.policies import STUDY_KWARGS
+from flexgym import provenance
 
 RESULTS = Path(__file__).resolve().parent / "results" / "gust_bound.json"
 #: the gust grid: the env's medium range of lengths 2H (m) and amplitudes (m/s, up-gusts; the
@@ -226,7 +226,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fidelity", default="modal-linear")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    provenance.add_dirty_option(ap)
     args = ap.parse_args(argv)
+    prov = provenance.start(Path(__file__).resolve().parents[1], args.allow_dirty)
     env = make_env(args.fidelity)
     steps = int(round(env.unwrapped.time_limit / env.unwrapped.dt))
     pulses = pulse_responses(env, steps)
@@ -248,7 +250,7 @@ def main(argv: list[str] | None = None) -> dict:
     out = {"fidelity": args.fidelity, "dt": env.unwrapped.dt, "steps": steps,
            "pulse_rad": PULSE, "superposition_error": check, "gusts": rows}  # fmt: skip
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=1) + "\n")
+    prov.write_json(args.out, out)
     print(f"superposition error (still air, deflections up to 0.1 / 0.5 / 1 of δ_max): {check} of "
           f"the flown peak; wrote {args.out}")  # fmt: skip
     return out

@@ -18,6 +18,7 @@ from rliable import metrics
 
 from agents.policies import TRAINED
 from agents.study import EXCURSIONS, RESULTS, ROOT, TASKS
+from flexgym import provenance
 
 DOC = ROOT / "docs" / "agents.md"
 FIGURES = ROOT / "docs" / "figures"
@@ -120,7 +121,9 @@ def per_seed(cells: list[dict]) -> list[dict]:
     return rows
 
 
-def write_report() -> dict:
+def write_report(allow_dirty: bool = False) -> dict:
+    """results.json, the figures and the table in docs/agents.md, from the stored cells."""
+    prov = provenance.start(ROOT, allow_dirty)
     cells = load_cells()
     summaries = {task: [summarize(c) for c in cells if c["task"] == task] for task in TASKS}
     seeds = per_seed(cells)
@@ -128,9 +131,13 @@ def write_report() -> dict:
         "summaries": summaries,
         "training": training_table(),
         "bootstrap": {"reps": BOOTSTRAP_REPS, "interval": 0.95, "seed": 0},
+        # the commits whose code flew the episodes summarized here
+        "cell_commits": sorted(
+            {m["git_commit"] for c in cells for m in c.get("provenance", {}).values()}
+        ),
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "results.json").write_text(json.dumps(result, indent=1))
+    prov.write_json(RESULTS / "results.json", result)
     FIGURES.mkdir(parents=True, exist_ok=True)
     figures(cells, summaries)
     if DOC.exists():

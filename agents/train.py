@@ -27,6 +27,7 @@ import numpy as np
 import yaml
 
 from agents.fidelities import INFO_KEYWORDS, fidelity_kwargs
+from flexgym import provenance
 
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac")
@@ -149,6 +150,7 @@ def train(
     from stable_baselines3.common.callbacks import EvalCallback
 
     torch.set_num_threads(1)  # one core per run: the machine is shared
+    stamp = provenance.commit_stamp(Path(__file__).resolve().parents[1])  # before writing
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     raw = load_hyperparams(algo, env_id, hyperparams_file)
@@ -198,6 +200,7 @@ def train(
         "eval": {"n_evaluations": n_evaluations, "episodes": eval_episodes, "seed": seed + 10_000},
         "versions": _versions(),
         "machine": platform.node(),
+        **stamp,
     }
     (out / "config.json").write_text(json.dumps(config, indent=1, default=str))
     venv.close()

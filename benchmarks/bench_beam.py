@@ -1,8 +1,13 @@
 """Beam speed benchmark: residual + tangent assembly, free-flying Newmark step, static gravity
 solution, scaling with element count.  Writes benchmarks/results/beam.json.
 
-Run:  python benchmarks/bench_beam.py            (current code; keeps the stored baseline)
-      python benchmarks/bench_beam.py --baseline (store the numbers as the baseline)
+Run:  python benchmarks/bench_beam.py
+
+Each run measures the current kernels and the baseline: the kernels of commit
+:data:`BASELINE_COMMIT` (``flexgym/structure/kernels.py``, ``flexgym/rotations.py`` and
+``flexgym/smallmat.py`` before the kernel work), read from git's object store and loaded in
+place of the current ones in the assembler, the rest of the tree unchanged. The working tree stays
+clean, so both records carry the one commit stamp of the run.
 
 The HALE structure comes from ``flexgym.aircraft.hale.build_hale_structure`` when that module
 exists; otherwise a stand-in wing is used (2 x 16 three-noded elements, semi-span 16 m, EA = GA =
@@ -13,10 +18,13 @@ fuselage/empennage lumped at the clamped root node).
 from __future__ import annotations
 
 import argparse
-import json
+import importlib
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import scipy.sparse.linalg as spla
@@ -24,7 +32,7 @@ import scipy.sparse.linalg as spla
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's flexgym
 
 from flexgym import provenance  # noqa: E402
-from flexgym.provenance import best_time, machine_info  # noqa: E402
+from flexgym.provenance import best_time  # noqa: E402
 from flexgym.structure import (
     BeamState,
     NewmarkIntegrator,
@@ -36,6 +44,7 @@ from flexgym.structure import (
 from flexgym.structure.assembly import Assembler
 
 GRAVITY = np.array([0.0, 0.0, 9.81])
+BASELINE_COMMIT = "c2beed7"
 RESULTS = Path(__file__).parent / "results" / "beam.json"
 
 
@@ -168,35 +177,62 @@ def print_table(res: dict, title: str) -> None:
               f"{r['iterations_per_step_mean']:5.2f}")  # fmt: skip
 
 
+def baseline_kernels(repo: Path, commit: str = BASELINE_COMMIT) -> ModuleType:
+    """The assembly kernels of ``commit``, imported from git objects into a temporary folder."""
+    tmp = Path(tempfile.mkdtemp(prefix="bench_beam_baseline_"))
+
+    def show(path: str) -> str:
+        return subprocess.run(["git", "show", f"{commit}:{path}"], cwd=repo, check=True,
+                              capture_output=True, text=True).stdout  # fmt: skip
+
+    modules = {"smallmat": "flexgym/smallmat.py", "rotations": "flexgym/rotations.py",
+               "kernels": "flexgym/structure/kernels.py"}  # fmt: skip
+    for name, path in modules.items():
+        text = show(path)
+        for dep, dep_path in modules.items():  # the old kernels call the old small-matrix code
+            dotted = dep_path.removesuffix(".py").replace("/", ".")
+            text = text.replace(f"from {dotted} import", f"from old_{dep} import")
+        (tmp / f"old_{name}.py").write_text(text)
+    sys.path.insert(0, str(tmp))
+    try:
+        return importlib.import_module("old_kernels")
+    finally:
+        sys.path.remove(str(tmp))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--baseline", action="store_true", help="store as the baseline numbers")
     provenance.add_dirty_option(ap)
     args = ap.parse_args()
-    prov = provenance.start(Path(__file__).resolve().parents[1], args.allow_dirty)
-    old = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    repo = Path(__file__).resolve().parents[1]
+    prov = provenance.start(repo, args.allow_dirty)
+    import flexgym.structure.assembly as assembly
+
+    current = assembly.kernels
+    assembly.kernels = baseline_kernels(repo)
+    try:
+        baseline = run_all()
+    finally:
+        assembly.kernels = current
     res = run_all()
-    res["machine"] = machine_info()
-    out = dict(old)  # keep other records (e.g. notes) of earlier runs
-    if args.baseline:
-        out["baseline"] = res
-    else:
-        out.setdefault("baseline", None)
-        out["current"] = res
-    if out["baseline"] is not None:
-        print_table(out["baseline"], "baseline (before kernel optimization)")
-    if "current" in out and out["current"] is not None:
-        print_table(out["current"], "current")
-        b, c = out["baseline"], out["current"]
-        if b is not None:
-            out["speedup"] = {
-                f"{r0['n_elements']}_el_assembly_jacobian": r0["assembly_jacobian_ms"]
-                / r1["assembly_jacobian_ms"]
-                for r0, r1 in zip(b["scaling"], c["scaling"])
-            }
+    out = {"baseline_kernels_commit": prov_commit(repo, BASELINE_COMMIT),
+           "baseline": baseline, "current": res}  # fmt: skip
+    print_table(baseline, f"baseline (kernels of {BASELINE_COMMIT})")
+    print_table(res, "current")
+    out["speedup"] = {
+        f"{r0['n_elements']}_el_assembly_jacobian": r0["assembly_jacobian_ms"]
+        / r1["assembly_jacobian_ms"]
+        for r0, r1 in zip(baseline["scaling"], res["scaling"])
+    }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     prov.write_json(RESULTS, out, indent=2)
     print(f"wrote {RESULTS}")
+
+
+def prov_commit(repo: Path, rev: str) -> str:
+    """The full hash of ``rev``."""
+    return subprocess.run(["git", "rev-parse", rev], cwd=repo, check=True, capture_output=True,
+                          text=True).stdout.strip()  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -14,11 +14,12 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from flexgym import provenance
 from flexgym.aero import UVLM, flat_wing
 from flexgym.aero.linear import LinearUVLM
 from flexgym.aero.reduced import balance, reduce_linear_uvlm, vertical_gust_stations
 from flexgym.aircraft.hale import AIR_DENSITY, build_hale
-from flexgym.provenance import best_time, machine_info
+from flexgym.provenance import best_time
 from flexgym.structure import BeamState
 
 RHO = AIR_DENSITY
@@ -224,10 +225,11 @@ def hale_rom() -> dict:
 
 
 def main() -> None:
+    prov = provenance.start_cli(Path(__file__).resolve().parents[1])  # refuse if dirty
     hale_surfs, hale_X = hale_lattice()
     dt = 0.05
     res = {
-        "machine": {**machine_info(), "numba_threads": numba.get_num_threads()},
+        "numba_threads": numba.get_num_threads(),
         "hale_dt0.05_wake20": linear_case(hale_surfs, hale_X, hale_u, dt, 20),
         "hale_rom": hale_rom(),
         "scaling_M_wing_wake10chords": [
@@ -242,7 +244,7 @@ def main() -> None:
     }
     path = Path(__file__).parent / "results" / "linear_uvlm.json"
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(res, indent=2))
+    prov.write_json(path, res, indent=2)
     print(json.dumps(res, indent=2))
 
 

@@ -35,7 +35,13 @@ import numpy as np
 import scipy
 
 #: paths (relative to the repository root) whose changes do not make a result "dirty"
-OUTPUT_PATHS = ("validation/results/", "benchmarks/results/", "docs/", "README.md")
+OUTPUT_PATHS = (
+    "validation/results/",
+    "benchmarks/results/",
+    "agents/results/",
+    "docs/",
+    "README.md",
+)
 
 
 class DirtyTreeError(RuntimeError):
@@ -73,6 +79,23 @@ def source_changes(repo: str | Path | None) -> list[str]:
         if not path.startswith(OUTPUT_PATHS):
             changed.append(path)
     return changed
+
+
+def source_differs(repo: str | Path | None, a: str, b: str) -> list[str]:
+    """Source files (outside :data:`OUTPUT_PATHS`) that differ between commits ``a`` and ``b``.
+
+    Empty when two commits compute the same thing, so results of ``a`` stand for ``b``. An
+    unknown commit counts as a difference.
+    """
+    out = _git(repo, "diff", "--name-only", a, b)
+    if out is None:
+        return [f"<cannot compare {a!r} with {b!r}>"]
+    return [f for f in out.splitlines() if not f.startswith(OUTPUT_PATHS)]
+
+
+def commit_stamp(repo: str | Path | None) -> dict:
+    """``{"git_commit", "git_dirty"}`` of ``repo`` now: the short stamp of one record."""
+    return {"git_commit": git_commit(repo), "git_dirty": bool(source_changes(repo))}
 
 
 def machine_info(repo: str | Path | None = None) -> dict:

@@ -232,3 +232,27 @@ def test_scale_out_rejects_bad_settings():
     with pytest.raises(ValueError, match="scheduler must be 'local' or a scheduler address"):
         with cluster("", workers=2):
             pass
+
+
+def test_a_cell_keeps_episodes_only_from_the_code_of_now(tmp_path, monkeypatch):
+    """Each member of a cell names the commit that flew it; episodes flown by other code are flown
+    again, not mixed in under the new stamp (reference: flexgym.provenance's commit of HEAD)."""
+    from agents import evaluate
+    from flexgym import provenance
+
+    clean = {"git_commit": provenance.git_commit(evaluate.ROOT), "git_dirty": False}
+    monkeypatch.setattr(provenance, "commit_stamp", lambda repo: dict(clean))
+    members = {"-": open_loop()}
+    path = evaluate.evaluate_cell("roll", "modal-linear", "open-loop", members, 1, tmp_path)
+    cell = json.loads(path.read_text())
+    assert cell["provenance"] == {"-": clean}
+    flown = []
+    monkeypatch.setattr(evaluate, "run_episode", lambda *a, **k: flown.append(a[2]) or {"x": 1})
+    evaluate.evaluate_cell("roll", "modal-linear", "open-loop", members, 2, tmp_path)
+    assert flown == [evaluate.EVAL_SEED + 1]  # the first episode is the same code's: kept
+    cell["provenance"]["-"]["git_commit"] = "0" * 40  # flown by code this checkout does not know
+    path.write_text(json.dumps(cell))
+    flown.clear()
+    evaluate.evaluate_cell("roll", "modal-linear", "open-loop", members, 2, tmp_path)
+    assert flown == [evaluate.EVAL_SEED, evaluate.EVAL_SEED + 1]
+    assert json.loads(path.read_text())["provenance"] == {"-": clean}

@@ -229,12 +229,30 @@ def test_beam_static_bathe_bolourchi_replays():
 
 
 # ---- provenance of every results file ----------------------------------------------------------
-@pytest.mark.parametrize("name", sorted(p.name for p in RESULTS.glob("*.json")))
-def test_results_json_names_a_clean_commit(name):
-    data = json.loads((RESULTS / name).read_text())
-    if name == "validation.json":  # per-record provenance (tests/conftest.py)
-        stamps = {(r.get("git_commit", "unknown"), r.get("git_dirty", True)) for r in data.values()}
-    else:
-        stamps = {(data.get("git_commit", "unknown"), data.get("git_dirty", True))}
-    for commit, dirty in stamps:
-        assert len(commit) == 40 and not dirty, f"{name}: produced by {commit!r}, dirty={dirty}"
+RESULT_FOLDERS = ("validation/results", "benchmarks/results", "agents/results",
+                  "agents/results/cells")  # fmt: skip
+
+
+def _stamps(path: Path, data: dict) -> set[tuple[str, bool]]:
+    """(commit, dirty) of every record of one results file."""
+    if path.name == "validation.json":  # per-record provenance (tests/conftest.py)
+        return {(r.get("git_commit", "unknown"), r.get("git_dirty", True)) for r in data.values()}
+    if path.parent.name == "cells":  # per member: the commit whose code flew its episodes
+        members = data.get("provenance", {})
+        missing = set(data["runs"]) - set(members)
+        return {(m["git_commit"], m["git_dirty"]) for m in members.values()} | {
+            (f"<no stamp for member {k}>", True) for k in missing
+        }
+    return {(data.get("git_commit", "unknown"), data.get("git_dirty", True))}
+
+
+RESULT_FILES = sorted(
+    str(p.relative_to(ROOT)) for folder in RESULT_FOLDERS for p in (ROOT / folder).glob("*.json")
+)
+
+
+@pytest.mark.parametrize("rel", RESULT_FILES)
+def test_results_json_names_a_clean_commit(rel):
+    path = ROOT / rel
+    for commit, dirty in _stamps(path, json.loads(path.read_text())):
+        assert len(commit) == 40 and not dirty, f"{rel}: produced by {commit!r}, dirty={dirty}"
