@@ -168,3 +168,25 @@ def test_snapshot_balancing_matches_dense(case):
     np.testing.assert_allclose(roms[1].hsv[:10], roms[0].hsv[:10], rtol=1e-9)
     H0, H1 = (r.frequency_response(OMEGA) for r in roms)
     assert np.abs(H1 - H0).max() < 1e-9 * np.abs(H0).max()
+
+
+def test_error_bound_is_twice_the_discarded_hankel_singular_values():
+    """Enns/Glover: ‖G − G_r‖∞ ≤ 2 Σ_{i>r} σ_i, and ≥ σ_{r+1}. Reference: the Hankel singular
+    values from the two Gramians solved here (scipy's discrete Lyapunov solver), σ_i =
+    sqrt(eig(W_c W_o)), and the H∞ error measured on a dense unit-circle grid."""
+    import scipy.linalg as sla
+
+    rng = np.random.default_rng(3)
+    n, r = 12, 4
+    A = rng.standard_normal((n, n))
+    A *= 0.9 / np.max(np.abs(np.linalg.eigvals(A)))
+    B, C, D = rng.standard_normal((n, 2)), rng.standard_normal((3, n)), np.zeros((3, 2))
+    wc = sla.solve_discrete_lyapunov(A, B @ B.T)
+    wo = sla.solve_discrete_lyapunov(A.T, C.T @ C)
+    hsv = np.sort(np.sqrt(np.abs(np.linalg.eigvals(wc @ wo))))[::-1]
+    rom = balanced_truncation(A, B, C, D, r, dt=1.0)
+    assert rom.error_bound == pytest.approx(2.0 * hsv[r:].sum(), rel=1e-8)
+    w = np.linspace(0.0, np.pi, 4001)
+    full = np.array([C @ np.linalg.solve(np.exp(1j * x) * np.eye(n) - A, B) for x in w])
+    err = max(np.linalg.norm(h - g, 2) for h, g in zip(full, rom.frequency_response(w)))
+    assert hsv[r] * (1 - 1e-3) <= err <= rom.error_bound

@@ -22,7 +22,7 @@ from flexgym.linear.stability import (
     discrete_eigenvalues,
     modes,
 )
-from flexgym.scenarios.hale import trim_hale
+from flexgym.scenarios.hale import hale_stability, trim_hale
 
 
 @pytest.fixture(scope="module")
@@ -112,3 +112,47 @@ def test_singular_shift_is_a_typed_error(system):
     """A shift exactly on the heading root z = 1 makes A − σE singular: StabilityError."""
     with pytest.raises(StabilityError, match="singular"):
         discrete_eigenvalues(system, 4, shift=1.0)
+
+
+def test_damping_ratio_is_that_of_the_discrete_pole(system):
+    """Each mode's damping against its discrete eigenvalue z = exp(λ Δt): a damped oscillator
+    ẍ + 2ζω ẋ + ω² x = 0 sampled at Δt has |z| = exp(−ζωΔt) and arg z = ω√(1−ζ²)Δt, so
+    ζ = −ln|z| / |ln z| (reference: that closed form; sign included, both ways: |z| < 1 is
+    positive damping, and a mode outside the unit circle would be negative)."""
+    found = modes(system, 20)
+    assert any(m.frequency > 0 for m in found) and any(m.damping > 0.05 for m in found)
+    for m in found:
+        if abs(m.eigenvalue) < 1e-6:  # the heading root, z = 1: ζ is reported as 0
+            assert m.damping == 0.0
+            continue
+        log_z = np.log(complex(m.z))
+        expected = -log_z.real / abs(log_z)
+        assert m.damping == pytest.approx(expected, rel=1e-9, abs=1e-12), m.name
+        assert (m.damping > 0) == (abs(m.z) < 1.0), m.name
+    # the closed form itself, on a sampled oscillator of known ζ (either sign)
+    for zeta in (0.2, -0.2):
+        w, dt = 3.0, system.dt
+        z = np.exp((-zeta * w + 1j * w * np.sqrt(1 - zeta**2)) * dt)
+        lam = continuous(np.array([z]), dt)[0]
+        assert -lam.real / abs(lam) == pytest.approx(zeta, rel=1e-12)
+
+
+def test_flight_modes_of_the_very_flexible_aircraft_are_named(tmp_path):
+    """At σ = 1.5 the flight modes carry wing bending: the roll subsidence's rigid fraction is
+    0.56 (the 16-element root locus in validation/results/root_locus.json: 0.555). A free
+    aircraft still has each of them once (reference: flight-dynamics knowledge, as above), and
+    the names follow the documented rule (rigid fraction above one half)."""
+    _, found = hale_stability(1.5, 0.25, n_elements_semispan=4, k=20, cache_dir=tmp_path)
+    names = [m.name for m in found]
+    for name in ("phugoid", "short period", "Dutch roll", "spiral", "roll subsidence", "heading"):
+        assert names.count(name) == 1, names
+    roll = next(m for m in found if m.name == "roll subsidence")
+    assert 0.5 < roll.rigid_fraction < 0.7 and roll.frequency == 0.0
+    assert roll.symmetric_fraction < 0.01 and roll.damping == 1.0
+    for m in found:
+        flight = m.name in ("phugoid", "short period", "Dutch roll", "spiral", "roll subsidence",
+                            "heading", "roll oscillation") or m.name.startswith("aerodynamic lag")
+        if m.name.startswith(("symmetric ", "antisymmetric ")):
+            assert m.rigid_fraction <= 0.5, m.name
+        elif flight:
+            assert m.rigid_fraction > 0.5, m.name

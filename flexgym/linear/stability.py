@@ -13,7 +13,9 @@ continuous time by λ = ln(z)/Δt (principal branch: exact for |Im λ| Δt < π)
 Modes are named from their eigenvectors, not their frequencies:
 
 * rigid-body participation: attitude Θ times the semi-span and the translation δv/λ of A
-  against the largest elastic nodal translation;
+  against the largest elastic nodal translation; a mode whose rigid fraction
+  d_rig / (d_rig + d_el) exceeds one half is a flight-dynamics mode (on the very flexible wing,
+  σ = 1.5, the roll subsidence carries as much wing bending as rigid roll: fraction 0.56);
 * symmetry under the reflection y -> −y: longitudinal (δu, δw, θ; symmetric wing motion) or
   lateral (δv, φ, ψ; antisymmetric wing motion);
 * flight-dynamics modes: longitudinal oscillatory -> phugoid when the speed change dominates
