@@ -177,3 +177,43 @@ def test_reduced_aero_reproduces_the_linear_one(cache):
 def test_nonlinear_beam_on_a_frozen_lattice_is_refused():
     with pytest.raises(ValueError, match="needs a modal structure"):
         build_simulation("nonlinear", aero="linear")
+
+
+def _response(A, B, C, D, omega, dt):
+    """C (zI − A)⁻¹ B + D on the unit circle z = exp(iωΔt) (dense, one LU per frequency)."""
+    import scipy.linalg as sla
+
+    eye = np.eye(A.shape[0])
+    return np.array([C @ sla.lu_solve(sla.lu_factor(np.exp(1j * w * dt) * eye - A), B) + D
+                     for w in omega])  # fmt: skip
+
+
+def test_reduced_order_is_the_smallest_within_one_percent(cache):
+    """The documented criterion of the reduced aerodynamics: the smallest balanced-truncation
+    order whose frequency response matches the full linear UVLM plant within 1 % of each
+    output-input pair's peak (pairs floored at 1e-6 of the largest), reduced frequency ≤ 1 on the
+    1 m chord. Reference: both responses computed here from the plants' matrices, and the next
+    smaller order, truncated here from a fresh balancing of the full plant, misses the 1 %."""
+    import importlib.util
+
+    from flexgym.aero.reduced import UnstableSystemError, balance
+
+    lin = build_simulation("modal", aero="linear", cache_dir=cache, **KW)
+    red = build_simulation("modal", aero="reduced", cache_dir=cache, **KW)
+    full, rom, dt = lin.model.plant, red.model.plant, lin.dt
+    speed = float(np.linalg.norm(lin.trim.state.beta[:3]))
+    omega = np.linspace(0.0, 2.0 * speed, 40)  # k = ω c / (2V) up to 1, c = 1 m
+    h_full = _response(full.A, full.B, full.C, full.D, omega, dt)
+    scale = np.abs(h_full).max(axis=0)
+    scale = np.maximum(scale, 1e-6 * scale.max())
+
+    def error(p):
+        return (np.abs(_response(p.A, p.B, p.C, p.D, omega, dt) - h_full) / scale).max()
+
+    assert error(rom) < 0.01
+    method = "slycot" if importlib.util.find_spec("slycot") else "scipy"  # as the flight's
+    try:
+        smaller = balance(full.A, full.B, full.C, full.D, dt, method).truncate(rom.order - 1)
+    except UnstableSystemError:  # an unstable truncation is no candidate either
+        return
+    assert error(smaller) >= 0.01, rom.order
