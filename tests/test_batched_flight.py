@@ -146,3 +146,37 @@ def test_bad_batch_input_is_refused_by_name(cache):
         batch.reset(None, rates=np.zeros((2, 3)))
     with pytest.raises(ValueError, match="batch size"):
         BatchedFlight.from_simulation(sim, 0)
+
+
+def test_a_moving_gust_front_arrives_on_the_step_it_reaches_the_wing(cache):
+    """Step n -> n+1 takes the gust at t_(n+1), where the new frame is. A 1-cos front carried by
+    the wind toward the aircraft (w = −10 m/s along the flight path: 0.5 m per step) is placed
+    so that the leading gust station is 0.1 m past it at t_10: the gusty member must leave the
+    calm one at step 10 and not before (sampled at t_9, the front would still be 0.4 m short).
+    Reference: the penetration s = (P − p0 − w t)·e_f of the stations' points (module
+    docstring of flexgym.aero.gusts), computed here from the calm member's trajectory."""
+    from flexgym.rotations import quaternion_to_rotation
+
+    sim = build_simulation("modal", aero="linear", cache_dir=cache, **KW)
+    batch = BatchedFlight.from_simulation(sim, 2)
+    stations = sim.model.station_x
+    calm = [batch.reset(None, 0.0, gust=None).rows]
+    lead = []  # the largest station x_G at each step (the first to meet a front ahead)
+    for _ in range(14):
+        calm.append(batch.step({}, None).rows)
+        axis = quaternion_to_rotation(batch.quat[0])[:, 0]
+        lead.append((batch.position[0] + np.outer(stations, axis))[:, 0].max())
+    arrive, wind, past = 10, -10.0, 0.1
+    t_arrive = arrive * sim.dt
+    front = lead[arrive - 1] - past - wind * t_arrive  # s = 0.1 m at t_10
+    gust = OneMinusCosineGust(1.0, 5.0, (0.0, 0.0, -1.0), front_position=(front, 0.0, 0.0),
+                              wind=(wind, 0.0, 0.0))  # fmt: skip
+    gusty = [batch.reset(None, 0.0, gust=[None, gust.velocity]).rows]
+    for _ in range(14):
+        gusty.append(batch.step({}, None).rows)
+    calm, gusty = np.array(calm), np.array(gusty)  # (steps + 1, members, columns)
+    np.testing.assert_array_equal(gusty[:, 0], calm[:, 0])  # the still-air member is unchanged
+    scale = np.maximum(np.abs(calm[:, 0]).max(axis=0), 1e-12)
+    diff = (np.abs(gusty[:, 1] - calm[:, 1]) / scale).max(axis=1)
+    assert diff[:arrive].max() < 1e-10, diff
+    assert diff[arrive] > 1e-7, diff
