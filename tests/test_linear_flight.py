@@ -217,3 +217,26 @@ def test_reduced_order_is_the_smallest_within_one_percent(cache):
     except UnstableSystemError:  # an unstable truncation is no candidate either
         return
     assert error(smaller) >= 0.01, rom.order
+
+
+def test_gust_response_follows_the_nonlinear_uvlm(cache):
+    """A uniform up-gust (0.2 m/s, G is z-down) met from trim: the Eq. 14 flight's load factor
+    and root bending increments against the nonlinear UVLM's (same modal structure). Reference:
+    the nonlinear solver; the two agree within 3 % (measured 0.8-1.0 % over 1-6 steps; the
+    difference is first order in the amplitude, as the aileron one above: a model difference),
+    and an up-gust raises both (a wrong gust sign gives −100 %)."""
+    lin = build_simulation("modal", aero="linear", cache_dir=cache, **KW)
+    nl = build_simulation("modal", aero="nonlinear", cache_dir=cache, **KW)
+
+    def up(p, t):
+        return np.broadcast_to([0.0, 0.0, -0.2], p.shape).copy()
+
+    def run(sim, gust):
+        sim.reset(gust=gust)
+        return np.array([np.r_[o.load_factor, o.root_bending]
+                         for o in (sim.step() for _ in range(6))])  # fmt: skip
+
+    d_lin = run(lin, up) - run(lin, None)
+    d_nl = run(nl, up) - run(nl, None)
+    assert np.all(d_nl > 0) and np.all(d_lin > 0)
+    assert np.all(np.abs(d_lin - d_nl) < 0.03 * np.abs(d_nl)), (d_lin, d_nl)
