@@ -1,26 +1,29 @@
 """The fidelity factory: every structure model flies the same trimmed HALE; caches reload."""
 
-import time
-
 import numpy as np
 import pytest
 
+from flexgym import fidelity
 from flexgym.fidelity import STRUCTURES
+from flexgym.scenarios import hale
 from flexgym.scenarios.hale import build_simulation
 
 
-def test_cached_trim_and_modes_reload(tmp_path):
-    t0 = time.perf_counter()
+def test_cached_trim_and_modes_reload(tmp_path, monkeypatch):
     a = build_simulation("modal", sigma=10.0, n_elements_semispan=4, cache_dir=tmp_path)
-    cold = time.perf_counter() - t0
-    t0 = time.perf_counter()
+
+    def no_second_trim(*args, **kwargs):
+        raise AssertionError("the cached trim was computed again")
+
+    monkeypatch.setattr(hale, "trim_level_flight", no_second_trim)
+    hits = {k: v["hit"] for k, v in fidelity.cache_stats.items()}
     b = build_simulation("modal", sigma=10.0, n_elements_semispan=4, cache_dir=tmp_path)
-    warm = time.perf_counter() - t0
     assert len(list(tmp_path.glob("trim_*.npz"))) == 1
     assert len(list(tmp_path.glob("modes_*.npz"))) == 1
+    for kind in ("trim", "modes"):  # each read from its file
+        assert fidelity.cache_stats[kind]["hit"] == hits.get(kind, 0) + 1, kind
     assert b.trim.alpha == a.trim.alpha and b.trim.thrust == a.trim.thrust
     assert np.array_equal(b.integrator.modal.phi, a.integrator.modal.phi)
-    assert warm < cold  # no second trim
 
 
 @pytest.mark.parametrize("structure", STRUCTURES)

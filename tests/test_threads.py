@@ -6,6 +6,7 @@ inside and after the limited code; exact integer equality.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -21,6 +22,22 @@ from flexgym import threads
 
 def _blas_threads() -> list[int]:
     return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+
+@contextlib.contextmanager
+def two_threads():
+    """Two BLAS and two numba threads outside: a limit to one is then visible (an earlier test
+    or an environment may have left the process at one, where "== 1" inside proves nothing)."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread here: a limit to one cannot be told apart")
+    before = numba.get_num_threads()
+    numba.set_num_threads(2)
+    try:
+        with threadpool_limits(2, user_api="blas"):
+            assert set(_blas_threads()) == {2} and numba.get_num_threads() == 2
+            yield
+    finally:
+        numba.set_num_threads(before)
 
 
 def test_import_leaves_the_process_thread_counts_alone():
@@ -44,21 +61,21 @@ def test_import_leaves_the_process_thread_counts_alone():
 
 
 def test_limit_applies_inside_and_restores_after():
-    with threadpool_limits(2, user_api="blas"):
+    with two_threads():
         outside = _blas_threads()
         with threads.limit(blas=1, numba=1):
             assert set(_blas_threads()) == {1}
             assert numba.get_num_threads() == 1
             with threads.limit(blas=1, numba=1):  # re-entry is a no-op
                 assert set(_blas_threads()) == {1}
-        assert _blas_threads() == outside
+        assert _blas_threads() == outside and numba.get_num_threads() == 2
 
 
 def test_none_leaves_a_pool_alone():
-    with threadpool_limits(2, user_api="blas"):
+    with two_threads():
         outside = _blas_threads()
         with threads.limit(blas=None, numba=None):
-            assert _blas_threads() == outside
+            assert _blas_threads() == outside and numba.get_num_threads() == 2
 
 
 def test_solver_entry_points_use_the_setting(monkeypatch):
@@ -77,7 +94,7 @@ def test_solver_entry_points_use_the_setting(monkeypatch):
 
     monkeypatch.setitem(threads._setting, "blas", 1)
     monkeypatch.setitem(threads._setting, "numba", 1)
-    with threadpool_limits(2, user_api="blas"):
+    with two_threads():
         outside = _blas_threads()
         solver()
         threads.set_threads(blas=None)  # monkeypatch restores the setting afterwards
@@ -107,7 +124,7 @@ def test_libraries_loaded_later_are_found(monkeypatch):
     with threads.limit(blas=1):
         first = threads._controller
     monkeypatch.setitem(sys.modules, "flexgym_test_new_module", object())
-    with threads.limit(blas=1):
+    with two_threads(), threads.limit(blas=1):
         assert threads._controller is not first
         assert set(_blas_threads()) == {1}
 
