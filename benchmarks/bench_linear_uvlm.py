@@ -8,19 +8,22 @@ Run:  python benchmarks/bench_linear_uvlm.py
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
 import numba
 import numpy as np
 
-from flexgym import provenance
-from flexgym.aero import UVLM, flat_wing
-from flexgym.aero.linear import LinearUVLM
-from flexgym.aero.reduced import balance, reduce_linear_uvlm, vertical_gust_stations
-from flexgym.aircraft.hale import AIR_DENSITY, build_hale
-from flexgym.provenance import best_time
-from flexgym.structure import BeamState
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's flexgym
+
+from flexgym import provenance  # noqa: E402
+from flexgym.aero import UVLM, flat_wing  # noqa: E402
+from flexgym.aero.linear import LinearUVLM  # noqa: E402
+from flexgym.aero.reduced import balance, reduce_linear_uvlm, vertical_gust_stations  # noqa: E402
+from flexgym.aircraft.hale import AIR_DENSITY, build_hale  # noqa: E402
+from flexgym.provenance import best_time  # noqa: E402
+from flexgym.structure import BeamState  # noqa: E402
 
 RHO = AIR_DENSITY
 V_AIR = -30.0 * np.array([np.cos(np.radians(4.0)), 0.0, np.sin(np.radians(4.0))])

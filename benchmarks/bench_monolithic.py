@@ -16,15 +16,18 @@ Writes benchmarks/results/bench_monolithic.json.
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-from flexgym import provenance
-from flexgym.linear.monolithic import build_monolithic
-from flexgym.linear.stability import modes
-from flexgym.scenarios.hale import build_simulation
-from flexgym.scenarios.root_locus import root_locus
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's flexgym
+
+from flexgym import provenance  # noqa: E402
+from flexgym.linear.monolithic import build_monolithic  # noqa: E402
+from flexgym.linear.stability import modes  # noqa: E402
+from flexgym.scenarios.hale import build_simulation  # noqa: E402
+from flexgym.scenarios.root_locus import root_locus  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEED, CHORD = 30.0, 1.0

@@ -15,6 +15,8 @@ import pytest
 
 from flexgym import provenance
 
+ROOT = Path(__file__).resolve().parents[1]
+
 pytestmark = pytest.mark.skipif(
     subprocess.run(["git", "--version"], capture_output=True).returncode != 0,
     reason="git not available",
@@ -130,3 +132,19 @@ def test_numba_cache_is_keyed_by_the_jitted_code(tmp_path):
     (pkg / "callee.py").write_text(jit + "def f(x): return 2 * x\n")
     assert flexgym.numba_cache_dir(pkg) != first
     assert numba.config.CACHE_DIR == flexgym.numba_cache_dir() or "NUMBA_CACHE_DIR" in os.environ
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "benchmarks").glob("*.py")))
+def test_every_benchmark_imports_its_own_checkout_first(script):
+    """Run from a second clone, a benchmark must measure (and stamp) that clone's code, not the
+    editable install's: its checkout goes first on sys.path before the first flexgym import
+    (directly, or through validation/hale_common.py, which does it)."""
+    lines = (ROOT / "benchmarks" / script).read_text().splitlines()
+    first = next((i for i, line in enumerate(lines)
+                  if line.startswith(("from flexgym", "import flexgym", "from hale_common"))),
+                 None)  # fmt: skip
+    if first is None:  # imports flexgym only in subprocesses it starts with its own path
+        return
+    own = "sys.path.insert(0, str(Path(__file__).resolve().parents[1]))"
+    through_common = lines[first].startswith("from hale_common")
+    assert through_common or any(own in line for line in lines[:first]), script
