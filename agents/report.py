@@ -135,6 +135,9 @@ def write_report(allow_dirty: bool = False) -> dict:
         "cell_commits": sorted(
             {m["git_commit"] for c in cells for m in c.get("provenance", {}).values()}
         ),
+        # cells flown before episodes were stamped with their commit (agents/results/cells/
+        # UNSTAMPED.txt): their code is not named
+        "unstamped_cells": [_cell_name(c) for c in cells if "provenance" not in c],
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
     prov.write_json(RESULTS / "results.json", result)
@@ -145,10 +148,28 @@ def write_report(allow_dirty: bool = False) -> dict:
         if BEGIN in text and END in text:
             head, rest = text.split(BEGIN, 1)
             tail = rest.split(END, 1)[1]
-            DOC.write_text(
-                head + BEGIN + "\n" + tables(summaries, result["training"], seeds) + END + tail
-            )
+            body = tables(summaries, result["training"], seeds) + provenance_note(result)
+            DOC.write_text(head + BEGIN + "\n" + body + END + tail)
     return result
+
+
+def _cell_name(cell: dict) -> str:
+    return f"{cell['task']}__{cell['fidelity']}__{cell['controller']}"
+
+
+def provenance_note(result: dict) -> str:
+    """Which code flew the episodes of the tables above."""
+    commits = ", ".join(f"`{c[:10]}`" for c in result["cell_commits"]) or "none"
+    lines = ["", f"Episodes flown by commit {commits}."]
+    old = result["unstamped_cells"]
+    if old:
+        fids = sorted({name.split("__")[1] for name in old})
+        lines.append(
+            f"{len(old)} cells ({', '.join(fids)}) were flown before each episode was stamped "
+            "with its commit (listed in `agents/results/cells/UNSTAMPED.txt`); re-flying them "
+            "at the current truth speed takes hours per fidelity."
+        )
+    return "\n".join(lines) + "\n"
 
 
 def _fmt(x, spec=".2f") -> str:

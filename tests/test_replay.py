@@ -251,8 +251,27 @@ RESULT_FILES = sorted(
 )
 
 
+#: cells flown before each member was stamped with its commit (the truth-fidelity columns of the
+#: evaluation, hours each to re-fly): named in this file, and a cell leaves it when regenerated
+UNSTAMPED = ROOT / "agents" / "results" / "cells" / "UNSTAMPED.txt"
+
+
+def _unstamped() -> set[str]:
+    lines = UNSTAMPED.read_text().splitlines() if UNSTAMPED.exists() else []
+    return {line.split("#")[0].strip() for line in lines} - {""}
+
+
 @pytest.mark.parametrize("rel", RESULT_FILES)
 def test_results_json_names_a_clean_commit(rel):
     path = ROOT / rel
-    for commit, dirty in _stamps(path, json.loads(path.read_text())):
+    data = json.loads(path.read_text())
+    if path.parent == UNSTAMPED.parent and path.name in _unstamped():
+        assert "provenance" not in data, f"{rel} is stamped now: remove it from {UNSTAMPED.name}"
+        return
+    for commit, dirty in _stamps(path, data):
         assert len(commit) == 40 and not dirty, f"{rel}: produced by {commit!r}, dirty={dirty}"
+
+
+def test_the_unstamped_list_names_only_existing_cells():
+    missing = [name for name in _unstamped() if not (UNSTAMPED.parent / name).exists()]
+    assert not missing, f"{UNSTAMPED.name} names cells that do not exist: {missing}"
