@@ -283,7 +283,7 @@ def _flutter(args: argparse.Namespace) -> int:
     mirrored = None if args.root == "default" else args.root == "symmetry"
     res = flutter_sweep(speeds, wing=args.wing, chordwise_panels=args.panels,
                         wake_chords=args.wake_chords, n_elements=args.elements, sigma=args.sigma,
-                        mirrored=mirrored)  # fmt: skip
+                        mirrored=mirrored, rho=args.rho, max_phase=args.max_phase)  # fmt: skip
     root = "symmetry plane" if res.settings["mirrored"] else "free"
     print(f"{args.wing} wing sigma = {args.sigma}, {args.elements} elements, M = {args.panels}, "
           f"wake {args.wake_chords:g} chords, root {root}, rho = {res.rho} kg/m^3")  # fmt: skip
@@ -385,6 +385,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "free for Patil, symmetry for Goland")  # fmt: skip
     q.add_argument("--panels", type=_count(1), default=8, help="chordwise panels M (>= 1)")
     q.add_argument("--wake-chords", type=_positive, default=20.0, help="wake length (chords)")
+    q.add_argument("--rho", type=_positive, default=None,
+                   help="air density (kg/m^3, > 0; default the wing's own)")  # fmt: skip
+    q.add_argument("--max-phase", type=_positive, default=0.2,
+                   help="time-step cap: ω Δt of the highest followed mode (rad, > 0)")  # fmt: skip
     r = sub.add_parser("rollout", help="fly one episode of a Gymnasium task, record CSV / GIF")
     r.add_argument("env_id", help="e.g. flexgym/RollRecovery-v0")
     r.add_argument("--policy", default="zero", help="zero | random | path to a saved SB3 model")

@@ -137,6 +137,23 @@ def test_flutter_goland_wing(capsys):
     assert f"flutter: {res.describe('flutter')}; divergence: {res.describe('divergence')}" in text
 
 
+def test_flutter_takes_the_density_and_the_time_step_cap(capsys):
+    """``--rho`` reaches the sweep (printed, and the crossing is flutter_sweep's at that
+    density); ``--max-phase`` too: uncapped, the sweep warns of its lost torsion branch."""
+    from flexgym.scenarios.flutter import LostBranchWarning, flutter_sweep
+
+    argv = ["flutter", "--speeds", "20:40:10", "--elements", "4", "--panels", "2",
+            "--wake-chords", "5", "--rho", "0.12"]  # fmt: skip
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "rho = 0.12 kg/m^3" in text
+    res = flutter_sweep([20.0, 30.0, 40.0], chordwise_panels=2, wake_chords=5.0, n_elements=4,
+                        rho=0.12)  # fmt: skip
+    assert f"flutter: {res.describe('flutter')}" in text
+    with pytest.warns(LostBranchWarning):
+        main([*argv[:2], "5:40:5", *argv[3:], "--max-phase", "1000"])
+
+
 def test_stability_prints_modes_and_plot(tmp_path, capsys):
     """Smoke run of ``flexgym stability`` on a small HALE; the table's first flight-dynamics
     rows are the library's own modes (reference: hale_stability with the same arguments)."""

@@ -14,6 +14,7 @@ raise them).
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from flexgym.aircraft.patil_wing import build_patil_wing
 from flexgym.linear.stability import continuous, discrete_eigenvalues
@@ -44,3 +45,23 @@ def test_patil_wing_flutter_and_divergence():
     assert -0.02 < v_f / ref_v - 1 < 0.06, v_f
     assert abs(w_f / ref_w - 1) < 0.03, w_f
     assert -0.02 < v_d / ref_d - 1 < 0.12, v_d
+
+
+def test_a_lost_branch_warns_instead_of_reporting_no_flutter():
+    """With no time-step cap, Δt = c/(M V) = 0.1 s at 5 m/s puts the torsion mode at ω Δt = 3.1,
+    on the edge of the principal branch of ln z: its eigenvector is no longer found next to the
+    in-vacuo shape (MAC 0.16), and the sweep must say so (reference: the capped sweep, whose
+    branches keep MAC >= 0.95 from speed to speed on this coarse wing and warn of nothing)."""
+    import warnings
+
+    from flexgym.scenarios.flutter import MIN_CORRELATION, LostBranchWarning
+
+    speeds = np.arange(5.0, 41.0, 5.0)
+    kw = {"chordwise_panels": 2, "wake_chords": 5.0, "n_elements": 4}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LostBranchWarning)
+        capped = flutter_sweep(speeds, **kw)
+    assert capped.correlation.min() > 0.9
+    with pytest.warns(LostBranchWarning, match=r"branch 2 .* at 5 m/s .* ω Δt = 3\.10"):
+        lost = flutter_sweep(speeds, max_phase=1000.0, **kw)
+    assert lost.correlation[0, 2] < MIN_CORRELATION

@@ -23,6 +23,7 @@ critical speeds (docs/stability.md).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -84,6 +85,9 @@ class FlutterResult:
     branches: np.ndarray  # (n_speeds, n_modes) complex λ of each followed structural mode
     rho: float
     settings: dict = field(default_factory=dict)
+    #: (n_speeds, n_modes) modal assurance criterion of each branch's eigenvector with its
+    #: shape at the previous speed (the in-vacuo mode at the first): how surely it was followed
+    correlation: np.ndarray | None = None
 
     @property
     def critical(self) -> np.ndarray:
@@ -117,6 +121,18 @@ class FlutterResult:
         if c is None:
             return f"none in {self.speeds[0]:g}-{self.speeds[-1]:g} m/s"
         return f"{c[0]:.2f} m/s" + (f", {c[1]:.2f} rad/s" if kind == "flutter" else "")
+
+
+#: the least modal assurance criterion with which a branch counts as followed from one speed to
+#: the next (followed branches score 0.95-1.0 on the coarse Patil wing; a branch lost to a too
+#: large time step, ω Δt near π, scores 0.05-0.2)
+MIN_CORRELATION = 0.5
+
+
+class LostBranchWarning(UserWarning):
+    """A followed mode's best candidate resembles its previous shape too little (MAC below
+    :data:`MIN_CORRELATION`): the branch may have jumped to another root, and the crossings
+    reported from it (e.g. "flutter: none") are not to be trusted."""
 
 
 def _mac(phi: np.ndarray, q: np.ndarray) -> float:
@@ -209,8 +225,10 @@ def flutter_sweep(
     shapes = [vac_shapes[:, j].astype(complex) for j in range(n_modes)]
     max_dt = max_phase / float(freqs.max())
     out = np.empty((speeds.size, n_modes + 1), dtype=complex)
+    corr, dts = np.zeros((speeds.size, n_modes)), np.zeros(speeds.size)
     for i, v in enumerate(speeds):
         system = _system(w, v, chordwise_panels, wake_chords, rho, max_dt)
+        dts[i] = system.dt
         q = system.blocks["q"]
         taken: list[complex] = []
         for j in range(n_modes):
@@ -228,6 +246,7 @@ def flutter_sweep(
             lam[j] = complex(cand[best].real, abs(cand[best].imag))
             shapes[j] = vec[q, best]
             taken.append(lam[j])
+            corr[i, j] = score
         # static branch: least stable real eigenvalue near z = 1 with bending/torsion content
         z, vec = discrete_eigenvalues(system, candidates)
         cand = continuous(z, system.dt)
@@ -239,7 +258,19 @@ def flutter_sweep(
         ]
         out[i, :n_modes] = lam
         out[i, n_modes] = max((cand[k] for k in real), key=lambda c: c.real, default=np.nan)
+    lost = []
+    for j in range(n_modes):
+        bad = np.flatnonzero(corr[:, j] < MIN_CORRELATION)
+        if bad.size:
+            i = int(bad[0])
+            lost.append(f"branch {j} (in-vacuo {freqs[j]:.4g} rad/s) followed with MAC "
+                        f"{corr[i, j]:.2f} < {MIN_CORRELATION} at {speeds[i]:g} m/s (Δt = "
+                        f"{dts[i]:.3g} s, ω Δt = {freqs[j] * dts[i]:.2f})")  # fmt: skip
+    if lost:
+        warnings.warn(LostBranchWarning("; ".join(lost) + ": a branch may have jumped to another "
+                                        "root; lower max_phase or start the sweep lower"),
+                      stacklevel=2)  # fmt: skip
     settings = dict(wing=wing, chordwise_panels=chordwise_panels, wake_chords=wake_chords,
                     n_elements=n_elements, sigma=sigma, mirrored=mirrored, n_modes=n_modes,
                     max_dt=max_dt, in_vacuo_frequencies=freqs.tolist())  # fmt: skip
-    return FlutterResult(speeds, out, rho, settings)
+    return FlutterResult(speeds, out, rho, settings, corr)
