@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -72,6 +73,8 @@ class FlexibleAircraftEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     actuators: tuple[Actuator, ...] = ()
+    #: the keys ``reset(options=...)`` takes (each task documents them)
+    reset_options: tuple[str, ...] = ()
     default_dt = 0.05
     default_action_repeat = 1
     default_episode_seconds = 30.0
@@ -135,6 +138,7 @@ class FlexibleAircraftEnv(gym.Env):
         self._failed = False
         self._reason: str | None = None
         self._error: str | None = None
+        self._was_reset = False
 
     # ---- actuators ------------------------------------------------------------------------------
     def _trim_value(self, control: str) -> float:
@@ -142,7 +146,36 @@ class FlexibleAircraftEnv(gym.Env):
             return float(self.sim.trim.thrust)
         return float(self.sim.trim.controls.get(control, 0.0))
 
+    def _check_options(self, options) -> dict:
+        """``reset``'s options as a dict, refused by name if they are not a mapping of the
+        task's documented keys (each value is checked where the task uses it)."""
+        if options is None:
+            return {}
+        if not isinstance(options, Mapping):
+            raise TypeError(f"reset options must be a dict or None, got {type(options).__name__}")
+        unknown = sorted(set(options) - set(self.reset_options))
+        if unknown:
+            raise ValueError(f"unknown reset options {unknown} for {type(self).__name__}; it "
+                             f"takes {list(self.reset_options)}")  # fmt: skip
+        return dict(options)
+
+    @staticmethod
+    def option_number(options: dict, key: str, low: float = -math.inf,
+                      high: float = math.inf) -> float:  # fmt: skip
+        """``options[key]`` as a finite float in [low, high], or a ValueError naming it."""
+        value = options[key]
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"options[{key!r}] must be a number, got {value!r}") from None
+        if not (math.isfinite(x) and low <= x <= high):
+            raise ValueError(f"options[{key!r}] must be finite and in [{low:g}, {high:g}], "
+                             f"got {value!r}")  # fmt: skip
+        return x
+
     def _check_action(self, action) -> np.ndarray:
+        if np.iscomplexobj(action):
+            raise ValueError(f"action must be real, got a complex array: {action}")
         a = np.asarray(action, dtype=float)
         if a.shape != self.action_space.shape:
             raise ValueError(
@@ -170,8 +203,8 @@ class FlexibleAircraftEnv(gym.Env):
 
     # ---- Gymnasium API --------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        options = self._check_options(options)  # before anything changes
         super().reset(seed=seed)
-        options = dict(options or {})
         if self.spec is not None and self.spec.max_episode_steps is not None:
             self.time_limit = self.spec.max_episode_steps * self.dt * self.action_repeat
         start = self._sample_start(options)
@@ -181,6 +214,7 @@ class FlexibleAircraftEnv(gym.Env):
         self._failed = False
         self.steps = 0
         self.out = self.sim.reset(**start)
+        self._was_reset = True
         self._on_reset(self.out)  # may fly a reference and reset again (it sets self.out)
         self._record(self.out)
         return self._observation(self.out), self._info(self.out, reason=None)
@@ -201,6 +235,10 @@ class FlexibleAircraftEnv(gym.Env):
     # ---- the phases of a step (shared with the batched vector env, flexgym.envs.vector) -------
     def begin_step(self, action) -> np.ndarray:
         """Check the action (clipped to [-1, 1]) before anything changes."""
+        if not self._was_reset:
+            raise gym.error.ResetNeeded(
+                f"{type(self).__name__}.step() before reset(): call reset() first"
+            )
         a = self._check_action(action)
         if self._failed:
             raise RuntimeError("the episode has ended with a solver failure: call reset()")

@@ -82,7 +82,8 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
     | medium | 10-80 | 0.5-2 | yes | no |
     | hard | 10-120 | 1-3 | yes | yes |
 
-    `reset(options={"gust_length": 20, "gust_amplitude": 1.0})` fixes the gust.
+    `reset(options={"gust_length": 20, "gust_amplitude": 1.0})` fixes the gust (a non-positive
+    length, a non-finite value or another key raises ValueError).
 
     ## Episode End
     Terminated for departure (`bank_limit`, `pitch_limit`, `altitude_loss`, `airspeed`,
@@ -110,6 +111,7 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
         Actuator("aileron_right", 10 * DEG, 60 * DEG),
         Actuator("elevator", 5 * DEG, 60 * DEG),
     )
+    reset_options = ("gust_length", "gust_amplitude")
     default_dt = 0.025
     default_action_repeat = 2
     default_episode_seconds = 6.0
@@ -129,9 +131,12 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
     # ---- disturbance ----------------------------------------------------------------------------
     def _sample_disturbance(self, options: dict):
         rng, lvl = self.np_random, GUSTS[self.difficulty]
-        length = float(options.get("gust_length", rng.uniform(*lvl["length"])))
+        if "gust_length" in options:
+            length = self.option_number(options, "gust_length", 1e-3)
+        else:
+            length = rng.uniform(*lvl["length"])
         if "gust_amplitude" in options:
-            amplitude = float(options["gust_amplitude"])
+            amplitude = self.option_number(options, "gust_amplitude", -20.0, 20.0)
         else:
             amplitude = rng.uniform(*lvl["amplitude"])
             if lvl["both_signs"] and rng.random() < 0.5:

@@ -31,7 +31,7 @@ class GustLoadAlleviationTurbulenceEnv(GustLoadAlleviationEnv):
     | medium | 0.6 | no |
     | hard | 1.0 | yes |
 
-    `reset(options={"turbulence_intensity": 0.5})` fixes σ_w.
+    `reset(options={"turbulence_intensity": 0.5})` fixes σ_w (another key raises ValueError).
 
     ## Episode End
     As `flexgym/GustLoadAlleviation-v0`; truncated at 10 s (200 agent steps). `info` adds
@@ -45,9 +45,11 @@ class GustLoadAlleviationTurbulenceEnv(GustLoadAlleviationEnv):
     """
 
     default_episode_seconds = 10.0
+    reset_options = ("turbulence_intensity",)
 
     def _sample_disturbance(self, options: dict):
-        sigma_w = float(options.get("turbulence_intensity", INTENSITY[self.difficulty]))
+        sigma_w = (self.option_number(options, "turbulence_intensity", 0.0, 20.0)
+                   if "turbulence_intensity" in options else INTENSITY[self.difficulty])
         seed = int(self.np_random.integers(2**31 - 1))
         record = 30.0 * self.time_limit + 200.0  # m of air crossed, with a margin
         self.gust_parameters = {"turbulence_intensity": sigma_w, "turbulence_seed": seed}

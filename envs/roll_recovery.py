@@ -81,7 +81,8 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
     | medium | 10-20 | ±2 | ±1 | no |
     | hard | 20-40 | ±5 | ±3 | yes |
 
-    `reset(options={"roll_deg": 10, "sideslip_deg": 0, "rates_deg": (0, 0, 0)})` fixes them.
+    `reset(options={"roll_deg": 10, "sideslip_deg": 0, "rates_deg": (0, 0, 0)})` fixes them
+    (a bank beyond the 60 deg limit, a non-finite value or another key raises ValueError).
 
     ## Episode End
     Terminated (`info["termination"]`): `bank_limit` (|φ| > 60 deg), `pitch_limit` (|θ − θ_trim|
@@ -104,6 +105,7 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
         Actuator("rudder", 10 * DEG, 40 * DEG),
         Actuator("elevator", 5 * DEG, 40 * DEG),
     )
+    reset_options = ("roll_deg", "sideslip_deg", "rates_deg")
     default_dt = 0.05
     default_episode_seconds = 30.0
 
@@ -119,16 +121,21 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
 
     def _sample_start(self, options: dict) -> dict:
         rng, lvl = self.np_random, STARTS[self.difficulty]
-        if "roll_deg" in options:
-            roll = float(options["roll_deg"]) * DEG
+        bank = math.degrees(self.limits.bank)
+        if "roll_deg" in options:  # a start beyond the bank limit would end at once
+            roll = self.option_number(options, "roll_deg", -bank, bank) * DEG
         else:
             roll = rng.uniform(*lvl["bank"]) * DEG * rng.choice([-1.0, 1.0])
         if "sideslip_deg" in options:
-            sideslip = float(options["sideslip_deg"]) * DEG
+            sideslip = self.option_number(options, "sideslip_deg", -30.0, 30.0) * DEG
         else:
             sideslip = rng.uniform(-1, 1) * lvl["sideslip"] * DEG
         if "rates_deg" in options:
-            rates = np.asarray(options["rates_deg"], dtype=float) * DEG
+            rates = np.asarray(options["rates_deg"], dtype=float)
+            if rates.shape != (3,) or not np.all(np.isfinite(rates)):
+                raise ValueError(f"options['rates_deg'] must be three finite body rates (p, q, r "
+                                 f"in deg/s), got {options['rates_deg']!r}")  # fmt: skip
+            rates = rates * DEG
         else:
             rates = rng.uniform(-1, 1, 3) * lvl["rates"] * DEG
         return {"roll": roll, "sideslip": sideslip, "rates": rates}

@@ -240,3 +240,42 @@ def test_gust_reward_and_observation_follow_the_documented_formulas(cache):
                      (o.airspeed - t.airspeed) / 5.0, a, up / 3.0]  # fmt: skip
         np.testing.assert_allclose(obs, want, rtol=1e-6, atol=1e-6)
         previous = a
+
+
+# ---- misuse is refused by name ------------------------------------------------------------------
+def test_step_before_reset_is_refused(cache):
+    env = scripted("flexgym/RollRecovery-v0", cache)
+    with pytest.raises(gym.error.ResetNeeded, match=r"step\(\) before reset\(\)"):
+        env.step(np.zeros(3))
+
+
+@pytest.mark.parametrize(
+    "options, error, match",
+    [
+        ({"bank_deg": 10.0}, ValueError, r"unknown reset options \['bank_deg'\].*roll_deg"),
+        ({"roll_deg": 200.0}, ValueError, r"options\['roll_deg'\] must be finite and in \[-60"),
+        ({"roll_deg": "ten"}, ValueError, r"options\['roll_deg'\] must be a number"),
+        ({"rates_deg": (1.0, 2.0)}, ValueError, r"options\['rates_deg'\] must be three"),
+        ([("roll_deg", 10.0)], TypeError, "reset options must be a dict or None, got list"),
+    ],
+)
+def test_bad_reset_options_are_refused_by_name(options, error, match, cache):
+    env = scripted("flexgym/RollRecovery-v0", cache)
+    with pytest.raises(error, match=match):
+        env.reset(seed=0, options=options)
+
+
+def test_bad_gust_options_are_refused_by_name(cache):
+    env = scripted("flexgym/GustLoadAlleviation-v0", cache)
+    with pytest.raises(ValueError, match=r"options\['gust_length'\] must be finite"):
+        env.reset(seed=0, options={"gust_length": -5.0})
+    with pytest.raises(ValueError, match=r"unknown reset options \['roll_deg'\]"):
+        env.reset(seed=0, options={"roll_deg": 5.0})
+
+
+def test_a_complex_action_is_refused(cache):
+    env = scripted("flexgym/RollRecovery-v0", cache)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be real"):
+        env.step(np.array([0.1 + 0.2j, 0.0, 0.0]))
+    assert env.sim.inputs == []  # nothing flown

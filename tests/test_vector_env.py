@@ -105,3 +105,10 @@ def test_vector_env_checks_actions_before_stepping(cache):
     with pytest.raises(ValueError, match="non-finite"):
         env.step(bad)
     assert all(e.steps == 0 for e in env.unwrapped.envs)  # nothing moved
+
+
+def test_vector_env_step_before_reset_is_refused(cache):
+    env = gym.make_vec("flexgym/RollRecovery-v0", num_envs=2,
+                       vectorization_mode="vector_entry_point", cache_dir=cache, **KW)  # fmt: skip
+    with pytest.raises(gym.error.ResetNeeded, match=r"step\(\) before reset\(\)"):
+        env.step(np.zeros((2, 3), np.float32))
