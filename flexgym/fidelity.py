@@ -122,9 +122,11 @@ def _load_or_none(kind: str, path: Path, load: Callable[[Path], object]):
         _count(kind, "miss")
         return None
     try:
+        if not zipfile.is_zipfile(path):  # numpy would call it "pickled data"
+            raise ValueError("not a flexgym cache file (an .npz archive); garbage or truncated")
         obj = load(path)
     except _BAD_FILE as exc:  # corrupt, truncated or foreign: recompute and overwrite
-        warnings.warn(f"cache file {path} unreadable ({exc}); recomputing", stacklevel=3)
+        warnings.warn(f"{kind} cache file {path} unreadable: {exc}; recomputing it", stacklevel=3)
         _count(kind, "bad")
         return None
     _count(kind, "hit")

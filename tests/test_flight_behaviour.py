@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -186,3 +189,54 @@ def test_a_computed_and_a_cached_trim_are_the_same_objects(tmp_path):
     for name in ("alpha", "elevator", "thrust", "speed", "rho"):
         a, b = getattr(first, name), getattr(again, name)
         assert type(a) is type(b) is float and a == b, name
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "incomplete"])
+def test_a_damaged_modes_file_is_named_recomputed_and_closed(damage, tmp_path):
+    """A garbage file is named as no cache file (not numpy's "pickled data"); a truncated one
+    (the first half of a valid archive) and an incomplete one (a valid archive without the
+    mode shapes) are recomputed without leaving the file open (reference: the ResourceWarning
+    an unclosed file gives when collected)."""
+    import gc
+    import warnings
+
+    build_simulation("modal", sigma=10.0, n_elements_semispan=4, cache_dir=tmp_path)
+    (modes_file,) = tmp_path.glob("modes_*.npz")
+    data = modes_file.read_bytes()
+    if damage == "incomplete":
+        with np.load(modes_file) as d:
+            kept = {k: d[k] for k in d.files if k != "phi"}
+        with open(modes_file, "wb") as f:
+            np.savez(f, **kept)
+    else:
+        modes_file.write_bytes(b"\x80\x04 not an archive" if damage == "garbage"
+                               else data[: len(data) // 2])  # fmt: skip
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        sim = build_simulation("modal", sigma=10.0, n_elements_semispan=4, cache_dir=tmp_path)
+        gc.collect()
+    messages = [str(w.message) for w in seen]
+    assert any("modes cache file" in m and "unreadable" in m for m in messages), messages
+    if damage == "garbage":
+        assert any("not a flexgym cache file" in m for m in messages), messages
+    assert not any(issubclass(w.category, ResourceWarning) for w in seen), messages
+    assert sim.integrator.modal.n_modes > 0
+
+
+@pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="needs /proc to list open files")
+def test_a_failed_modes_load_leaves_no_file_open(tmp_path):
+    """ModalModel.load on an archive without the mode shapes raises, and the file is closed when
+    it does (the traceback, kept here as a caller's handler keeps it, holds no open archive)."""
+    from flexgym.structure.modal import ModalModel
+
+    sim = build_simulation("modal", sigma=10.0, n_elements_semispan=4, cache_dir=tmp_path)
+    (modes_file,) = tmp_path.glob("modes_*.npz")
+    with np.load(modes_file) as d:
+        kept = {k: d[k] for k in d.files if k != "phi"}
+    with open(modes_file, "wb") as f:
+        np.savez(f, **kept)
+    with pytest.raises(KeyError) as failure:
+        ModalModel.load(modes_file, sim.aircraft.model)
+    fds = Path("/proc/self/fd")
+    open_files = {os.path.realpath(fds / fd) for fd in os.listdir(fds)}
+    assert str(modes_file.resolve()) not in open_files, failure.value

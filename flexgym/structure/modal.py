@@ -79,16 +79,18 @@ class ModalModel:
     @classmethod
     def load(cls, path: str | Path, model: BeamModel) -> ModalModel:
         """Reload tensors saved for ``model`` (checked against its undeformed nodes and size)."""
-        d = np.load(path)
-        if d["nodes0"].shape != model.nodes0.shape or not np.allclose(d["nodes0"], model.nodes0):
-            raise BeamInputError(f"{path}: saved modal model belongs to a different structure")
-        if d["phi"].shape[0] != model.n_dof:
-            raise BeamInputError(f"{path}: saved modes have {d['phi'].shape[0]} DoF, model has "
-                                 f"{model.n_dof}")  # fmt: skip
-        eq = BeamState.undeformed(model.nodes0)
-        eq.pos[:], eq.rot[:] = d["eq_pos"], d["eq_rot"]
-        t = ModalTensors(d["mass"], d["c"], d["k_stif"], d["k_gyr"], d["f0"])
-        return cls(model, eq, d["phi"], d["frequencies"], int(d["n_elastic"]), t)
+        with np.load(path) as d:  # closed even when a truncated file fails half-way
+            if d["nodes0"].shape != model.nodes0.shape or not np.allclose(d["nodes0"],
+                                                                          model.nodes0):
+                raise BeamInputError(f"{path}: saved modal model belongs to a different structure")
+            if d["phi"].shape[0] != model.n_dof:
+                raise BeamInputError(f"{path}: saved modes have {d['phi'].shape[0]} DoF, model "
+                                     f"has {model.n_dof}")  # fmt: skip
+            eq = BeamState.undeformed(model.nodes0)
+            eq.pos[:], eq.rot[:] = d["eq_pos"], d["eq_rot"]
+            t = ModalTensors(*(d[k].copy() for k in ("mass", "c", "k_stif", "k_gyr", "f0")))
+            phi, freqs, n_el = d["phi"].copy(), d["frequencies"].copy(), int(d["n_elastic"])
+        return cls(model, eq, phi, freqs, n_el, t)
 
     # ---- maps between modal and nodal coordinates ------------------------------------------------
     @property
