@@ -395,6 +395,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=_count(0), default=0, help="episode seed (>= 0)")
     r.add_argument("--structure", default="modal",
                    choices=["nonlinear", "modal", "mean-axes", "rigid"])  # fmt: skip
+    r.add_argument("--aero", default="nonlinear", choices=["nonlinear", "linear", "reduced"],
+                   help="aerodynamics: the nonlinear UVLM, or Eq. 14's linear / reduced lattice "
+                   "(modal or mean-axes structure; about 100x faster)")  # fmt: skip
     r.add_argument("--difficulty", default="medium", choices=["easy", "medium", "hard"])
     _semispan_elements(r, 3, "elements per semi-span (>= 3)")
     r.add_argument("--max-steps", type=_count(1), default=None, help="agent steps (>= 1)")
@@ -406,15 +409,21 @@ def build_parser() -> argparse.ArgumentParser:
 def _rollout(args: argparse.Namespace) -> int:
     from flexgym.envs import ENV_IDS
     from flexgym.envs.rollout import rollout
+    from flexgym.fidelity import check_fidelity
 
     if args.env_id not in ENV_IDS:
         raise UsageError(f"flexgym rollout: unknown env id {args.env_id!r}; have {list(ENV_IDS)}")
     kw = {"max_episode_steps": args.max_steps} if args.max_steps else {}
+    try:
+        check_fidelity(args.structure, args.aero)  # e.g. a nonlinear beam on a frozen lattice
+    except ValueError as exc:
+        raise UsageError(f"--aero {args.aero} with --structure {args.structure}: {exc}") from None
     res = rollout(args.env_id, args.policy, args.seed, csv_path=args.csv, gif_path=args.gif,
-                  structure=args.structure, difficulty=args.difficulty,
+                  structure=args.structure, aero=args.aero, difficulty=args.difficulty,
                   n_elements_semispan=args.elements, **kw)  # fmt: skip
     info = res["info"]
-    print(f"{args.env_id} ({args.structure}, {args.difficulty}), policy {args.policy}, "
+    print(f"{args.env_id} ({args.structure}, aero {args.aero}, {args.difficulty}), policy "
+          f"{args.policy}, "
           f"seed {args.seed}: {res['length']} steps, return {res['return']:.2f}, "
           f"end: {res['termination'] or 'time limit'}")  # fmt: skip
     for key in ("roll_deg", "is_success", "peak_root_bending_increment"):

@@ -261,6 +261,31 @@ def test_rollout_writes_csv_and_gif(tmp_path, capsys, monkeypatch):
     assert "12 steps" in capsys.readouterr().out
 
 
+def test_rollout_flies_the_fidelity_it_is_given(tmp_path, capsys, monkeypatch):
+    """``--aero reduced`` reaches the env: the episode is the one gym.make flies at that
+    fidelity (reference: the same seed and zero policy flown here), and a nonlinear beam on the
+    frozen lattice is refused by name before any trim."""
+    import gymnasium as gym
+
+    monkeypatch.setenv("FLEXGYM_CACHE", str(tmp_path / "cache"))
+    csv_file = tmp_path / "roll.csv"
+    argv = ["rollout", "flexgym/RollRecovery-v0", "--structure", "modal", "--aero", "reduced",
+            "--elements-semispan", "4", "--max-steps", "5", "--csv", str(csv_file)]  # fmt: skip
+    assert main(argv) == 0
+    assert "aero reduced" in capsys.readouterr().out
+    rows = np.loadtxt(csv_file, delimiter=",", skiprows=1)
+    env = gym.make("flexgym/RollRecovery-v0", structure="modal", aero="reduced",
+                   n_elements_semispan=4, max_episode_steps=5,
+                   cache_dir=tmp_path / "cache")  # fmt: skip
+    env.reset(seed=0)
+    rewards = [env.step(np.zeros(3))[1] for _ in range(5)]
+    np.testing.assert_allclose(rows[:, 2], rewards, rtol=1e-6)
+    bad = ["rollout", "flexgym/RollRecovery-v0", "--structure", "nonlinear", "--aero", "linear",
+           "--csv", str(csv_file)]  # fmt: skip
+    assert main(bad) == 2
+    assert "needs a modal structure" in _error_line(capsys)
+
+
 def test_rollout_rejects_unknown_ids_and_policies(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("FLEXGYM_CACHE", str(tmp_path / "cache"))
     assert main(["rollout", "flexgym/Nope-v0", "--csv", str(tmp_path / "a.csv")]) == 2
