@@ -240,3 +240,12 @@ def test_a_failed_modes_load_leaves_no_file_open(tmp_path):
     fds = Path("/proc/self/fd")
     open_files = {os.path.realpath(fds / fd) for fd in os.listdir(fds)}
     assert str(modes_file.resolve()) not in open_files, failure.value
+
+
+def test_a_wing_too_soft_to_trim_says_which_sigma_trims(tmp_path):
+    """σ = 0.2 folds the wing under its weight: the trim's failure names σ and the range that
+    trims (measured at 16 elements per semi-span: 0.9 trims, 0.8 does not)."""
+    from flexgym.aeroelastic.trim import TrimError
+
+    with pytest.raises(TrimError, match=r"sigma = 0\.2, .* did not trim: .*sigma >= 0\.9"):
+        build_simulation("modal", sigma=0.2, n_elements_semispan=4, cache_dir=tmp_path)

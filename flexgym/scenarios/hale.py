@@ -12,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from flexgym.aeroelastic.coupled import CoupledSimulation
-from flexgym.aeroelastic.trim import TrimResult, trim_level_flight
+from flexgym.aeroelastic.trim import TrimError, TrimResult, trim_level_flight
 from flexgym.aircraft.hale import (
     AIR_DENSITY,
     CHORDWISE_PANELS,
@@ -30,6 +30,7 @@ from flexgym.fidelity import (
 )
 from flexgym.linear.monolithic import MonolithicSystem, build_monolithic
 from flexgym.linear.stability import Mode, modes
+from flexgym.structure.errors import ConvergenceError
 
 __all__ = ["build_simulation", "hale_stability", "trim_hale"]
 
@@ -82,7 +83,7 @@ def build_simulation(
     aircraft = build_hale(sigma, pdih, n_elements_semispan, chordwise_panels)
     return flight_simulation(
         aircraft,
-        lambda: trim_level_flight(aircraft, speed, rho, gravity),
+        lambda: _trim(aircraft, sigma, pdih, speed, rho, gravity),
         structure,
         aero,
         n_modes=n_modes,
@@ -92,6 +93,25 @@ def build_simulation(
         cache_key=dict(speed=speed, rho=rho),
         **simulation_options,
     )
+
+
+#: the softest stiffness factor whose HALE trims at 30 m/s and 20 km (16 elements per semi-span:
+#: σ = 0.9 trims with the tips 7.6 m up, σ = 0.8 does not; a softer wing folds under its weight)
+SOFTEST_TRIMMED_SIGMA = 0.9
+
+
+def _trim(aircraft, sigma: float, pdih: float, speed: float, rho: float, gravity: float):
+    """:func:`trim_level_flight`, whose failure says which σ trim (a TrimError either way)."""
+    try:
+        return trim_level_flight(aircraft, speed, rho, gravity)
+    except (TrimError, ConvergenceError) as exc:
+        hint = (f"; the HALE trims for sigma >= {SOFTEST_TRIMMED_SIGMA:g} (softer wings fold "
+                "under their weight)" if sigma < SOFTEST_TRIMMED_SIGMA else "")  # fmt: skip
+        raise TrimError(
+            f"the HALE at sigma = {sigma:g}, pdih = {pdih:g}, {speed:g} m/s did not trim: "
+            f"{exc}{hint}",
+            getattr(exc, "x", None), getattr(exc, "residual", None), getattr(exc, "history", []),
+        ) from exc
 
 
 def hale_stability(
