@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flexgym import progress
 from flexgym.aeroelastic.coupled import CoupledSimulation
 from flexgym.aeroelastic.trim import TrimResult
 from flexgym.constants import GRAVITY
@@ -232,7 +233,8 @@ def modal_model(
         modal_file = cache / f"modes_{_key(**(key or {}), n_modes=n_el)}.npz"
         modal = _load_or_none("modes", modal_file, lambda p: ModalModel.load(p, aircraft.model))
     if modal is None:
-        modal = ModalModel.build(aircraft.model, n_elastic=n_el, equilibrium=trim.state)
+        with progress.step("computing the modes and modal tensors", "seconds"):
+            modal = ModalModel.build(aircraft.model, n_elastic=n_el, equilibrium=trim.state)
         if cache is not None:
             atomic_save(modal_file, lambda tmp: modal.save(tmp))
     return modal
@@ -261,6 +263,7 @@ def flight_simulation(
     check_fidelity(structure, aero)
     n_modes = check_count("n_modes", n_modes, 1)
     dt, gravity = check_positive("dt", dt), check_gravity(gravity)
+    progress.announce_compilation()
     cache = Path(cache_dir) if cache_dir is not None else None
     base = dict(aircraft=aircraft_fingerprint(aircraft), **(cache_key or {}), g=gravity,
                 version=CACHE_VERSION, code=code_version())  # fmt: skip
@@ -273,7 +276,8 @@ def flight_simulation(
             trim_file = cache / f"trim_{_key(**base)}.npz"
             trim_result = _load_or_none("trim", trim_file, lambda p: load_trim(p, aircraft))
         if trim_result is None:
-            trim_result = trim()
+            with progress.step("trimming the aircraft", "seconds"):
+                trim_result = trim()
             if cache is not None:
                 save_trim(trim_file, trim_result)
     if cache is not None:
@@ -299,8 +303,10 @@ def flight_simulation(
         flight_file = cache / f"flight_{key}.npz"
         flight = _load_or_none("flight", flight_file, load_flight_model)
     if flight is None:
-        flight = build_flight_model(aircraft, trim_result, integrator, dt, wake, aero, order,
-                                    gravity)  # fmt: skip
+        expect = "about a minute" if aero == "linear" else "one to two minutes: balanced truncation"
+        with progress.step(f"building the Eq. 14 flight model, aero={aero}", expect):
+            flight = build_flight_model(aircraft, trim_result, integrator, dt, wake, aero, order,
+                                        gravity)  # fmt: skip
         if cache is not None:
             atomic_save(flight_file, lambda tmp: save_flight_model(tmp, flight))
     return LinearAeroSimulation(aircraft, trim_result, integrator, dt=dt, aero=aero,

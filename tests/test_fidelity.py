@@ -40,3 +40,38 @@ def test_every_fidelity_holds_the_trim(structure, tmp_path_factory):
 def test_unknown_structure():
     with pytest.raises(ValueError, match="structure must be one of"):
         build_simulation("flexible")
+
+
+def test_a_cold_build_says_what_it_builds_and_a_warm_one_is_quiet(tmp_path):
+    """The first build of a configuration logs each slow piece before and after (trim, modes,
+    the Eq. 14 model), so a first gym.make does not look hung; a cached rebuild logs none."""
+    import logging
+
+    from flexgym import progress
+
+    class Keep(logging.Handler):
+        def __init__(self):
+            super().__init__()
+            self.lines: list[str] = []
+
+        def emit(self, record):
+            self.lines.append(record.getMessage())
+
+    keep = Keep()
+    progress.logger.addHandler(keep)
+    level = progress.logger.level
+    progress.logger.setLevel(logging.INFO)  # the default where logging is not configured
+    try:
+        kw = dict(sigma=10.0, n_elements_semispan=4, n_modes=4, aero="linear",
+                  cache_dir=tmp_path, wake_panels=6)  # fmt: skip
+        build_simulation("modal", **kw)
+        cold = list(keep.lines)
+        keep.lines.clear()
+        build_simulation("modal", **kw)
+    finally:
+        progress.logger.removeHandler(keep)
+        progress.logger.setLevel(level)
+    for piece in ("trimming the aircraft", "computing the modes", "building the Eq. 14"):
+        assert any(line.startswith(piece) and "not cached" in line for line in cold), cold
+        assert any(line.startswith(piece) and "done in" in line for line in cold), cold
+    assert not [line for line in keep.lines if "not cached" in line], keep.lines
