@@ -205,8 +205,6 @@ class FlexibleAircraftEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = self._check_options(options)  # before anything changes
         super().reset(seed=seed)
-        if self.spec is not None and self.spec.max_episode_steps is not None:
-            self.time_limit = self.spec.max_episode_steps * self.dt * self.action_repeat
         start = self._sample_start(options)
         self._deflection = self._trim_surface.copy()
         self._previous_action = np.zeros(len(self.actuators))

@@ -67,12 +67,16 @@ class FlexibleAircraftVectorEnv(VectorEnv):
         if max_episode_steps is not None:
             spec = dataclasses.replace(spec, max_episode_steps=int(max_episode_steps))
         self.max_episode_steps = spec.max_episode_steps
+        # a sub-env sees the spec gym.make gives a single env: no max_episode_steps (TimeLimit's
+        # business, done here in step); with it, the turbulence task drew a record of another
+        # length from the same seed than the single env, and flew another field
+        member_spec = dataclasses.replace(spec, max_episode_steps=None)
         self.envs = []
         for i in range(int(num_envs)):
             env = copy.copy(template)  # the task's own code and settings; its own state below
             env.sim = MemberFlight(self.batch, i)
             env._np_random, env._np_random_seed = None, None
-            env.spec = spec
+            env.spec = member_spec
             if isinstance(getattr(env, "_open_loop_cache", None), dict):
                 env._open_loop_cache = {}
             self.envs.append(env)

@@ -54,6 +54,9 @@ def _same_info(a: dict, b: dict, where: str):
         # a bank limit inside the starts (10-20 deg): some members depart, then autoreset
         ("flexgym/RollRecovery-v0", {"limits": FlightLimits(bank=math.radians(15.0))}),
         ("flexgym/GustLoadAlleviation-v0", {}),
+        # the turbulence reaches the aircraft at step 7 of 12 (the native env once flew another
+        # record there: it drew it for max_episode_steps, the single env for the default length)
+        ("flexgym/GustLoadAlleviation-Turbulence-v0", {}),
     ],
 )
 def test_vector_env_equals_sync_vector_env_step_for_step(cache, env_id, extra):
@@ -65,7 +68,10 @@ def test_vector_env_equals_sync_vector_env_step_for_step(cache, env_id, extra):
     obs_s, info_s = sync.reset(seed=7)
     _same(obs_b, obs_s, "reset obs")
     _same_info(info_b, info_s, "reset")
-    start = obs_b[:, 0] if "Roll" in env_id else info_b["gust_length"]
+    drawn = {"flexgym/RollRecovery-v0": lambda: obs_b[:, 0],
+             "flexgym/GustLoadAlleviation-v0": lambda: info_b["gust_length"],
+             "flexgym/GustLoadAlleviation-Turbulence-v0": lambda: info_b["turbulence_seed"]}
+    start = drawn[env_id]()
     assert np.ptp(start) > 0  # each sub-env drew its own start (bank, gust) from its own seed
     rng = np.random.default_rng(0)
     ends = {"terminated": 0, "truncated": 0}
