@@ -200,16 +200,18 @@ def check_fidelity(structure: str, aero: str) -> None:
         )
 
 
-def structure_integrator(structure: str, modal: ModalModel | None, dt: float):
+def structure_integrator(structure: str, modal: ModalModel | None, dt: float,
+                         frame_drift: bool = False):  # fmt: skip
     """The integrator of one structure fidelity (None for ``nonlinear``: the coupled simulation
     then builds the geometrically-exact beam's Newmark integrator); ``modal`` holds the modes
-    about the trim (6 rigid ones only for ``rigid``)."""
+    about the trim (6 rigid ones only for ``rigid``). ``frame_drift``: the mean-axes geometry
+    with each elastic mode's frame motion (:class:`ModalIntegrator`)."""
     if structure not in STRUCTURES:
         raise ValueError(f"structure must be one of {STRUCTURES}, got {structure!r}")
     if structure == "nonlinear":
         return None
     variant = "mean-axes" if structure == "mean-axes" else "modal"
-    return ModalIntegrator(modal, dt, structure=variant)
+    return ModalIntegrator(modal, dt, structure=variant, frame_drift=frame_drift)
 
 
 def modal_model(
@@ -283,7 +285,11 @@ def flight_simulation(
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
     modal = modal_model(aircraft, trim_result, structure, n_modes, cache, base)
-    integrator = structure_integrator(structure, modal, dt)
+    # mean axes under the nonlinear UVLM: the drift-consistent geometry (docs/hale.md "Mean-axes
+    # geometry"); the paper-FMB reading fed the UVLM modes without their rigid part, grew a
+    # 6.6 Hz oscillation at sigma = 1.5 and ran the airspeed away (validation/
+    # mean_axes_departure.py). The Eq. 14 flights assemble their maps once: no difference there
+    integrator = structure_integrator(structure, modal, dt, frame_drift=aero == "nonlinear")
     if aero == "nonlinear":
         return CoupledSimulation(aircraft, trim_result, dt=dt, integrator=integrator,
                                  gravity=gravity, **simulation_options)  # fmt: skip

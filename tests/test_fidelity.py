@@ -75,3 +75,16 @@ def test_a_cold_build_says_what_it_builds_and_a_warm_one_is_quiet(tmp_path):
         assert any(line.startswith(piece) and "not cached" in line for line in cold), cold
         assert any(line.startswith(piece) and "done in" in line for line in cold), cold
     assert not [line for line in keep.lines if "not cached" in line], keep.lines
+
+
+def test_mean_axes_under_the_nonlinear_uvlm_fly_the_drift_consistent_geometry(tmp_path):
+    """The envs' mean-axes + nonlinear-UVLM fidelity adds each mode's frame motion to the lattice
+    (frame_drift, docs/hale.md "Mean-axes geometry"); the validation scripts' integrator keeps
+    the paper-FMB reading unless asked."""
+    from flexgym.fidelity import structure_integrator
+
+    kw = dict(sigma=10.0, n_elements_semispan=4, n_modes=4, cache_dir=tmp_path)
+    assert build_simulation("mean-axes", aero="nonlinear", **kw).integrator.frame_drift
+    assert not build_simulation("modal", aero="nonlinear", **kw).integrator.frame_drift
+    sim = build_simulation("mean-axes", aero="linear", wake_panels=6, **kw)
+    assert not structure_integrator("mean-axes", sim.integrator.modal, 0.05).frame_drift

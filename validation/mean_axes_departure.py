@@ -1,15 +1,17 @@
-"""The open-loop roll episode that departs at `mean-axes-nonlinear` only, flown at four fidelities.
+"""The open-loop roll episode that departed at `mean-axes-nonlinear` only, flown at four fidelities.
 
-Why: in the fidelity-transfer table (docs/agents.md) the roll task's open loop leaves the
+Why: in the fidelity-transfer table (docs/agents.md) the roll task's open loop left the
 airspeed envelope (20-40 m/s) in 4 of 17 evaluation episodes at `mean-axes-nonlinear` and in
-none at any other column. This script flies the first of them (evaluation seed 1004, medium
-level: banked −10°, small sideslip and rates, surfaces held at trim) at `mean-axes-nonlinear`,
+none at any other column, while the environments built the paper-FMB mean-axes geometry (each
+free-free mode without its rigid part). This script flies the first of them (evaluation seed
+1004, medium level: banked −10°, small sideslip and rates, surfaces held at trim) at
+`mean-axes-nonlinear` (now the drift-consistent geometry, ``ModalIntegrator.frame_drift =
+True``: each mode's rigid part added to the lattice, docs/hale.md "Mean-axes geometry"),
 `modal-nonlinear`, `nonlinear-nonlinear` (the truth) and `mean-axes-linear`, and at
-`mean-axes-nonlinear` three times more: with the fixed-point coupling update instead of the
-quasi-Newton one, converged to 1e-6 (up to 30 passes) instead of 1e-3 (up to 4), and with the
-drift-consistent mean-axes geometry (``ModalIntegrator.frame_drift = True``: each free-free
-mode's rigid part added to the lattice, docs/hale.md "Mean-axes geometry"), the last also at
-`mean-axes-linear`. It records
+`mean-axes-nonlinear` with the old geometry (``frame_drift=False``) three times: as the
+environments flew it, with the fixed-point coupling update instead of the quasi-Newton one, and
+converged to 1e-6 (up to 30 passes) instead of 1e-3 (up to 4); and `mean-axes-linear` with the
+drift as well (no difference expected: the Eq. 14 maps are assembled once). It records
 every 20th agent step's airspeed, pitch, tip deflections (right, left), coupling passes and the
 termination, so one can see where the flights part and whether the coupling scheme or its
 tolerance matters.
@@ -46,11 +48,12 @@ RUNS = [
     ("modal-nonlinear", "modal", "nonlinear", None),
     ("nonlinear-nonlinear", "nonlinear", "nonlinear", None),
     ("mean-axes-linear", "mean-axes", "linear", None),
-    ("mean-axes-nonlinear, fixed-point coupling", "mean-axes", "nonlinear",
-     {"coupling": "fixed-point"}),
-    ("mean-axes-nonlinear, coupling to 1e-6", "mean-axes", "nonlinear",
-     {"coupling_tol": 1e-6, "max_coupling_iterations": 30}),
-    ("mean-axes-nonlinear, frame_drift=True", "mean-axes", "nonlinear", {"frame_drift": True}),
+    # the paper-FMB geometry, the envs' default until the drift-consistent one replaced it
+    ("mean-axes-nonlinear, frame_drift=False", "mean-axes", "nonlinear", {"frame_drift": False}),
+    ("mean-axes-nonlinear, frame_drift=False, fixed-point coupling", "mean-axes", "nonlinear",
+     {"frame_drift": False, "coupling": "fixed-point"}),
+    ("mean-axes-nonlinear, frame_drift=False, coupling to 1e-6", "mean-axes", "nonlinear",
+     {"frame_drift": False, "coupling_tol": 1e-6, "max_coupling_iterations": 30}),
     ("mean-axes-linear, frame_drift=True", "mean-axes", "linear", {"frame_drift": True}),
 ]  # fmt: skip
 
@@ -59,13 +62,14 @@ def fly(structure: str, aero: str, options: dict | None) -> dict:
     env = gym.make("flexgym/RollRecovery-v0", structure=structure, aero=aero)
     u = env.unwrapped
     options = dict(options or {})
-    if options.pop("frame_drift", False):  # the geometry adds each mode's rigid part
-        u.sim.integrator.frame_drift = True
-        u.trim_outputs = u.sim.reset()
+    drift = options.pop("frame_drift", None)  # None: the env's own mean-axes geometry
     if options:  # the env's own simulation, rebuilt with other coupling settings
         u.sim = build_simulation(structure, aero=aero, sigma=1.5, pdih=0.25, dt=u.dt,
                                  cache_dir=default_cache_dir(), wake_panels=u.sim.wake_panels,
                                  **options)  # fmt: skip
+        u.trim_outputs = u.sim.reset()
+    if drift is not None:  # with (True) or without (False) each mode's rigid part
+        u.sim.integrator.frame_drift = drift
         u.trim_outputs = u.sim.reset()
     env.reset(seed=SEED)
     rows, k, termination = [], 0, None
