@@ -7,6 +7,7 @@ import math
 import numpy as np
 from flexgym.envs.base import Actuator, FlexibleAircraftEnv
 
+from flexgym.aero.turbulence import turbulence_field
 from flexgym.aeroelastic.coupled import FlightOutputs
 
 DEG = math.pi / 180.0
@@ -81,6 +82,10 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
     | medium | 10-20 | ±2 | ±1 | no |
     | hard | 20-40 | ±5 | ±3 | yes |
 
+    With `turbulence=σ` (m/s, default 0: still air) the air also carries frozen vertical and
+    lateral von Kármán turbulence of RMS intensity σ (L = 762 m, from 10 m ahead of the wing root
+    with a 30 m ramp), drawn from the env's `np_random` at every reset (`info["turbulence_seed"]`).
+
     `reset(options={"roll_deg": 10, "sideslip_deg": 0, "rates_deg": (0, 0, 0)})` fixes them
     (a bank beyond the 60 deg limit, a non-finite value or another key raises ValueError).
 
@@ -94,10 +99,10 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
     ## Arguments
     `gym.make("flexgym/RollRecovery-v0", structure="modal", aero="nonlinear", sigma=1.5,
     pdih=0.25, dt=0.05, action_repeat=1, difficulty="medium", thrust_control=False,
-    render_mode=None, max_episode_steps=600)`; see docs/envs.md for all of them.
+    turbulence=0.0, render_mode=None, max_episode_steps=600)`; see docs/envs.md for all of them.
 
     ## Version History
-    * v0: initial release.
+    * v0: initial release; `turbulence` added later (default 0: the same episodes).
     """
 
     actuators = (
@@ -109,7 +114,12 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
     default_dt = 0.05
     default_episode_seconds = 30.0
 
-    def __init__(self, thrust_control: bool = False, **kwargs) -> None:
+    def __init__(self, thrust_control: bool = False, turbulence: float = 0.0, **kwargs) -> None:
+        if not (isinstance(turbulence, (int, float)) and not isinstance(turbulence, bool)
+                and math.isfinite(turbulence) and 0.0 <= turbulence <= 5.0):  # fmt: skip
+            raise ValueError(f"turbulence must be an RMS intensity in [0, 5] m/s, got "
+                             f"{turbulence!r}")  # fmt: skip
+        self.turbulence = float(turbulence)
         if thrust_control:
             self.actuators = (*type(self).actuators, Actuator("thrust", 2.0, 4.0))
         self.thrust_control = bool(thrust_control)
@@ -138,7 +148,21 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
             rates = rates * DEG
         else:
             rates = rng.uniform(-1, 1, 3) * lvl["rates"] * DEG
-        return {"roll": roll, "sideslip": sideslip, "rates": rates}
+        start = {"roll": roll, "sideslip": sideslip, "rates": rates}
+        self.turbulence_seed = None
+        if self.turbulence > 0.0:  # drawn after the start: a seed fixes both
+            self.turbulence_seed = int(rng.integers(2**31 - 1))
+            start["gust"] = self._turbulence(self.turbulence_seed).velocity
+        return start
+
+    def _turbulence(self, seed: int):
+        """Vertical and lateral von Kármán components of intensity ``turbulence`` (L = 762 m),
+        frozen in the air, starting 10 m ahead of the wing root with a 30 m ramp (G is z-down)."""
+        record = 30.0 * self.time_limit + 200.0  # m of air crossed, with a margin
+        return turbulence_field("von_karman", self.turbulence, (0.0, 0.0, -1.0),
+                                components=("vertical", "lateral"), length_scale=762.0,
+                                record_length=record, ds=0.5, seed=seed, ramp_length=30.0,
+                                front_position=(10.0, 0.0, 0.0))  # fmt: skip
 
     def _observation(self, out: FlightOutputs) -> np.ndarray:
         t = self.trim_outputs
@@ -180,4 +204,6 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
             and self._last_large_bank < out.time - SUCCESS_HOLD - 1e-9
         )
         info["is_success"] = bool(held and reason is None)
+        if self.turbulence > 0.0:
+            info["turbulence_seed"] = getattr(self, "turbulence_seed", None)
         return info

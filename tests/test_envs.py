@@ -314,3 +314,27 @@ def test_soak_random_actions_never_throw(cache):
         assert np.all(np.isfinite(obs)) and 0.0 <= r <= 1.0
         if term or trunc:
             env.reset()
+
+
+def test_roll_recovery_in_turbulence_is_seeded_and_felt(cache):
+    """turbulence=σ: vertical and lateral von Kármán air drawn from the env's np_random, so a seed
+    fixes the episode (reference: the same seed flown twice) and another seed changes it; the
+    still-air default flies without a gust field."""
+
+    def fly(seed, **kw):
+        env = make(cache=cache, aero="linear", **kw)
+        env.reset(seed=seed, options={"roll_deg": 10.0, "sideslip_deg": 0.0,
+                                      "rates_deg": (0, 0, 0)})  # fmt: skip
+        rows = [env.step(np.zeros(3)) for _ in range(30)]
+        return np.array([r[0] for r in rows]), rows[-1][4], env
+
+    a, info_a, _ = fly(5, turbulence=1.0)
+    b, _, _ = fly(5, turbulence=1.0)
+    c, info_c, _ = fly(6, turbulence=1.0)
+    calm, info_calm, env = fly(5)
+    np.testing.assert_array_equal(a, b)
+    assert info_a["turbulence_seed"] != info_c["turbulence_seed"]
+    assert np.abs(a - c).max() > 1e-3 and np.abs(a - calm).max() > 1e-3
+    assert "turbulence_seed" not in info_calm and env.unwrapped.sim.gust is None
+    with pytest.raises(ValueError, match=r"turbulence must be an RMS intensity in \[0, 5\]"):
+        make(cache=cache, aero="linear", turbulence=-1.0)

@@ -57,6 +57,8 @@ def _same_info(a: dict, b: dict, where: str):
         # the turbulence reaches the aircraft at step 7 of 12 (the native env once flew another
         # record there: it drew it for max_episode_steps, the single env for the default length)
         ("flexgym/GustLoadAlleviation-Turbulence-v0", {}),
+        ("flexgym/RollRecovery-v0",
+         {"limits": FlightLimits(bank=math.radians(15.0)), "turbulence": 1.0}),
     ],
 )
 def test_vector_env_equals_sync_vector_env_step_for_step(cache, env_id, extra):
