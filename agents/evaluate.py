@@ -26,7 +26,16 @@ import flexgym  # noqa: F401  (registers the ids)
 from agents.classical import GLA_ID, ROLL_ID
 from agents.fidelities import fidelity_kwargs
 from agents.policies import STUDY_KWARGS, RLPolicy, classical_policy, open_loop, rl_runs
-from agents.study import EVAL_SEED, EXCURSIONS, RECOVERED_DEG, RESULTS, ROOT, TASKS
+from agents.study import (
+    EVAL_SEED,
+    EXCURSIONS,
+    RECOVERED_DEG,
+    RESULTS,
+    ROOT,
+    STUDY_FIDELITIES,
+    TASKS,
+    episodes_per_member,
+)
 from flexgym import provenance
 
 
@@ -137,22 +146,16 @@ def controllers(env_id: str, names: list[str] | None = None) -> dict[str, dict]:
     return out
 
 
-def evaluate_cell(
-    task: str,
-    fidelity: str,
-    name: str,
-    members: dict,
-    episodes: int,
-    out_dir: Path = RESULTS / "cells",
-) -> Path:
-    """Fly one (task, fidelity, controller) cell and write it; returns the file."""
-    env_id = TASKS[task]
-    path = out_dir / f"{task}__{fidelity}__{name}.json"
+def cell_path(task: str, fidelity: str, name: str, out_dir: Path = RESULTS / "cells") -> Path:
+    return out_dir / f"{task}__{fidelity}__{name}.json"
+
+
+def kept_episodes(path: Path, members: dict, episodes: int, refly: bool = False):
+    """(runs, stamps, old cell) a cell starts from: per member, the episodes already flown by
+    code whose source is today's (same seeds, deterministic), else none."""
     stamp = provenance.commit_stamp(ROOT)
     old = json.loads(path.read_text()) if path.exists() else {"runs": {}, "wall_time_s": 0.0}
-    old_stamps = old.get("provenance", {})
-    # episodes already flown are kept (same seeds, deterministic) when the code that flew them is
-    # the code now: members and episodes are added as seeds finish training or the count grows
+    old_stamps = {} if refly else old.get("provenance", {})
     runs, stamps = {}, {}
     for label in members:
         was = old_stamps.get(label)
@@ -166,6 +169,25 @@ def evaluate_cell(
             runs[label], stamps[label] = old["runs"][label][:episodes], was
         else:
             runs[label], stamps[label] = [], stamp
+    return runs, stamps, old
+
+
+def evaluate_cell(
+    task: str,
+    fidelity: str,
+    name: str,
+    members: dict,
+    episodes: int,
+    out_dir: Path = RESULTS / "cells",
+    refly: bool = False,
+) -> Path:
+    """Fly one (task, fidelity, controller) cell and write it; returns the file. Episodes that
+    today's code already flew are kept (:func:`kept_episodes`) unless ``refly``."""
+    env_id = TASKS[task]
+    path = cell_path(task, fidelity, name, out_dir)
+    runs, stamps, old = kept_episodes(path, members, episodes, refly)
+    if refly:
+        old["wall_time_s"] = 0.0
     if all(len(runs[k]) == episodes for k in members):
         return path
     env = make_env(env_id, fidelity)
@@ -213,12 +235,20 @@ def _json_default(x):
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--task", choices=sorted(TASKS), nargs="*", default=sorted(TASKS))
-    p.add_argument("--fidelity", nargs="*", default=["modal-linear", "modal-nonlinear"])
+    p.add_argument("--fidelity", nargs="*", default=list(STUDY_FIDELITIES))
     p.add_argument("--controllers", nargs="*", default=None)
     p.add_argument(
-        "--episodes", type=int, default=None, help="per member and cell (default: DEFAULT_EPISODES)"
+        "--episodes",
+        type=int,
+        default=None,
+        help="per member and cell (default: agents.study.episodes_per_member)",
     )
     p.add_argument("--report-only", action="store_true")
+    p.add_argument(
+        "--refly",
+        action="store_true",
+        help="fly every episode again instead of keeping those today's code flew",
+    )
     p.add_argument("--no-report", action="store_true")
     p.add_argument(
         "--scheduler",
@@ -241,16 +271,22 @@ def main(argv: list[str] | None = None) -> None:
             for fid in a.fidelity:
                 for name, members in controllers(TASKS[task], a.controllers).items():
                     rl = any(isinstance(m, Path) for m in members.values())
-                    slow = fidelity_kwargs(fid)["aero"] == "nonlinear"
-                    n = a.episodes or DEFAULT_EPISODES[task][slow][rl]
-                    calls.append(((task, fid, name, members, n), {}))
+                    n = a.episodes or episodes_per_member(fid, rl)
+                    calls.append(((task, fid, name, members, n), {"refly": a.refly}))
+                    runs, stamps, _ = kept_episodes(cell_path(task, fid, name), members, n,
+                                                    a.refly)  # fmt: skip
+                    todo = sum(n - len(r) for r in runs.values())
+                    commits = sorted({s["git_commit"][:10] for s in stamps.values()})
+                    print(f"{'reuse' if todo == 0 else 'fly  '} {task}/{fid}/{name}: "
+                          f"{n} episodes x {len(members)} ({todo} to fly; code of "
+                          f"{', '.join(commits)})", flush=True)  # fmt: skip
         if a.scheduler:
             from agents.scale_out import cluster, map_tasks
 
             with cluster(a.scheduler, a.workers) as client:
                 paths = map_tasks(client, evaluate_cell, calls, desc="cells")
         else:
-            paths = [evaluate_cell(*args) for args, _ in calls]
+            paths = [evaluate_cell(*args, **kw) for args, kw in calls]
         for path, (args, _) in zip(paths, calls, strict=True):
             print(f"{path.name}: {args[4]} episodes x {len(args[3])}", flush=True)
     if not a.no_report:
@@ -262,7 +298,6 @@ def main(argv: list[str] | None = None) -> None:
 #: episodes per cell member, [fast fidelity or not][RL member or not]: what the shared 2-core
 #: machine allowed (a nonlinear-aero roll episode is 600 steps of ~50 ms); the classical
 #: controllers are one member, an RL controller three (its seeds)
-DEFAULT_EPISODES = {"roll": ((30, 10), (6, 2)), "gla": ((50, 17), (10, 4))}
 
 if __name__ == "__main__":
     main()

@@ -15,3 +15,17 @@ EVAL_SEED = 1000  # evaluation episodes use seeds EVAL_SEED + i (training used 0
 RECOVERED_DEG = 1.0
 #: the largest excursions of an episode that run_episode records
 EXCURSIONS = ("altitude_excursion_m", "pitch_excursion_deg", "max_tip_deflection_m")
+#: the columns of the evaluation grid (docs/agents.md), fastest first
+STUDY_FIDELITIES = ("modal-linear", "modal-reduced", "mean-axes-linear", "modal-nonlinear",
+                    "mean-axes-nonlinear", "nonlinear-nonlinear")  # fmt: skip
+
+
+def episodes_per_member(fidelity: str, rl: bool) -> int:
+    """The episodes each member of a cell flies, as the committed cells hold them: 50 at the
+    Eq. 14 columns and for the classical laws under the nonlinear UVLM, 17 per RL seed there,
+    17 for every member at mean-axes-nonlinear (the column flown last)."""
+    if fidelity == "mean-axes-nonlinear":
+        return 17
+    if fidelity.endswith("-nonlinear") and rl:
+        return 17
+    return 50

@@ -9,6 +9,7 @@ policy, deterministic simulation); the LQR test compares against the same start 
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -256,3 +257,22 @@ def test_a_cell_keeps_episodes_only_from_the_code_of_now(tmp_path, monkeypatch):
     evaluate.evaluate_cell("roll", "modal-linear", "open-loop", members, 2, tmp_path)
     assert flown == [evaluate.EVAL_SEED, evaluate.EVAL_SEED + 1]
     assert json.loads(path.read_text())["provenance"] == {"-": clean}
+    flown.clear()  # a full cell of today's code: reused, unless asked to fly it again
+    evaluate.evaluate_cell("roll", "modal-linear", "open-loop", members, 2, tmp_path)
+    assert flown == []
+    evaluate.evaluate_cell("roll", "modal-linear", "open-loop", members, 2, tmp_path, refly=True)
+    assert flown == [evaluate.EVAL_SEED, evaluate.EVAL_SEED + 1]
+
+
+def test_agents_import_outside_the_repository_root(tmp_path):
+    """``pip install -e .`` installs the top-level agents/ folder with the project, so the
+    baselines import from any working directory (they failed with ModuleNotFoundError)."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    code = "import agents.study; print(agents.study.__file__)"
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().endswith(os.path.join("agents", "study.py"))
