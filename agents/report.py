@@ -417,7 +417,7 @@ def figures(cells: list[dict], summaries: dict) -> None:
         plt.close(fig)
 
     # transfer heat maps
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.4))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, task in zip(axes, TASKS):
         rows = summaries[task]
         if not rows:
@@ -437,7 +437,9 @@ def figures(cells: list[dict], summaries: dict) -> None:
                     ax.text(
                         j, i, f"{grid[i, j]:.2f}", ha="center", va="center", color="w", fontsize=8
                     )
-        ax.set_xticks(range(len(fl)), fl, fontsize=7)
+        # slanted: the column names are longer than the columns are wide
+        ax.set_xticks(range(len(fl)), fl, fontsize=7, rotation=30, ha="right",
+                      rotation_mode="anchor")  # fmt: skip
         ax.set_yticks(range(len(names)), names, fontsize=7)
         ax.set_xlabel("evaluation fidelity")
         ax.set_title(
