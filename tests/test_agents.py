@@ -276,3 +276,20 @@ def test_agents_import_outside_the_repository_root(tmp_path):
                          capture_output=True, text=True, timeout=120)  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().endswith(os.path.join("agents", "study.py"))
+
+
+def test_the_evaluation_defaults_are_the_committed_cells():
+    """``python -m agents.evaluate`` with its defaults flies what the committed (stamped) cells
+    hold: the same episodes per member, so the docs' tables are what a rerun gives."""
+    from agents.study import RESULTS, episodes_per_member
+
+    checked = 0
+    for path in sorted((RESULTS / "cells").glob("*.json")):
+        cell = json.loads(path.read_text())
+        if "provenance" not in cell:  # flown before stamps (UNSTAMPED.txt)
+            continue
+        rl = "-" not in cell["runs"]
+        want = episodes_per_member(cell["fidelity"], rl)
+        assert {len(eps) for eps in cell["runs"].values()} == {want}, path.name
+        checked += 1
+    assert checked >= 45
