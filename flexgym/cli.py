@@ -265,10 +265,45 @@ def _stability(args: argparse.Namespace) -> int:
           f"M = {args.panels}, {args.wake_panels} wake rows, dt = {args.dt} s), "
           f"{len(modes)} modes near z = 1 in {time.perf_counter() - t0:.1f} s")  # fmt: skip
     print(mode_table(modes))
+    if args.convergence:
+        _print_convergence(args, modes)
     out = Path(args.output) / f"stability_s{args.sigma:g}_p{args.pdih:g}.png"
     plot_modes(modes, out, f"HALE σ = {args.sigma:g}, pdih = {args.pdih:g}")
     print(f"eigenvalue plot: {out}")
     return 0
+
+
+#: the flight-dynamics names whose discretization error --convergence reports
+_FLIGHT_MODES = ("phugoid", "short period", "Dutch roll", "roll oscillation", "spiral",
+                 "roll subsidence")  # fmt: skip
+
+
+def _print_convergence(args: argparse.Namespace, modes) -> None:
+    """Each flight mode again at Δt/2 (twice the wake rows: the same wake length, and twice the
+    chordwise panels' time resolution), and the relative change: the table's discretization
+    error in time."""
+    from flexgym.scenarios.hale import hale_stability
+
+    _, fine = hale_stability(
+        args.sigma, args.pdih, n_elements_semispan=args.elements, chordwise_panels=args.panels,
+        dt=args.dt / 2, speed=args.speed, wake_panels=2 * args.wake_panels, k=args.eigenvalues,
+    )  # fmt: skip
+    by_name = {m.name: m for m in fine}
+    print(f"discretization error: each flight mode at dt = {args.dt:g} s against dt = "
+          f"{args.dt / 2:g} s ({2 * args.wake_panels} wake rows)")  # fmt: skip
+    for m in modes:
+        if m.name not in _FLIGHT_MODES:
+            continue
+        f = by_name.get(m.name)
+        if f is None:
+            print(f"  {m.name:18s} {m.eigenvalue.real:+10.5f} {m.eigenvalue.imag:+10.5f}j   "
+                  f"not named at dt/2")  # fmt: skip
+            continue
+        change = abs(m.eigenvalue - f.eigenvalue) / max(abs(f.eigenvalue), 1e-12)
+        dz = abs(m.damping - f.damping)
+        print(f"  {m.name:18s} {m.eigenvalue.real:+10.5f} {m.eigenvalue.imag:+10.5f}j -> "
+              f"{f.eigenvalue.real:+10.5f} {f.eigenvalue.imag:+10.5f}j   |dλ|/|λ| = "
+              f"{change:.2%}, d zeta = {dz:.4f}")  # fmt: skip
 
 
 def _flutter(args: argparse.Namespace) -> int:
@@ -370,6 +405,9 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--dt", type=_positive, default=0.05, help="time step (s, > 0)")
     q.add_argument("--eigenvalues", type=_count(4), default=50,
                    help="eigenvalues nearest z = 1 (>= 4)")  # fmt: skip
+    q.add_argument("--convergence", action="store_true",
+                   help="also solve at dt/2 (twice the wake rows) and print each flight mode's "
+                   "change: the discretization error of the table")  # fmt: skip
     q.add_argument("--output", default="results", help="output folder")
     q = sub.add_parser("flutter", help="flutter/divergence sweep of a clamped wing")
     q.add_argument("--wing", default="patil", choices=["patil", "goland"],

@@ -170,6 +170,23 @@ def test_stability_prints_modes_and_plot(tmp_path, capsys):
     assert f"{dutch.eigenvalue.real:11.5f} {dutch.eigenvalue.imag:11.5f}" in text
 
 
+def test_stability_convergence_prints_the_change_at_half_the_step(tmp_path, capsys):
+    """``--convergence`` solves again at Δt/2 with twice the wake rows and prints each flight
+    mode's eigenvalue there (reference: hale_stability with those arguments)."""
+    from flexgym.scenarios.hale import hale_stability
+
+    args = ["--sigma", "25", "--elements-semispan", "4", "--wake-panels", "8",
+            "--eigenvalues", "16"]  # fmt: skip
+    assert main(["stability", *args, "--convergence", "--output", str(tmp_path / "st")]) == 0
+    text = capsys.readouterr().out
+    assert "discretization error: each flight mode at dt = 0.05 s against dt = 0.025 s" in text
+    _, fine = hale_stability(25.0, 0.25, n_elements_semispan=4, wake_panels=16, k=16, dt=0.025)
+    dutch = next(m for m in fine if m.name == "Dutch roll")
+    rows = [ln for ln in text.splitlines() if "->" in ln]
+    line = next(ln for ln in rows if ln.strip().startswith("Dutch roll"))
+    assert f"-> {dutch.eigenvalue.real:+10.5f} {dutch.eigenvalue.imag:+10.5f}j" in line
+
+
 @pytest.mark.parametrize(
     ("argv", "match"),
     [
