@@ -293,3 +293,46 @@ def test_the_evaluation_defaults_are_the_committed_cells():
         assert {len(eps) for eps in cell["runs"].values()} == {want}, path.name
         checked += 1
     assert checked >= 45
+
+
+def test_the_batched_vec_env_is_what_sb3_sees_from_single_envs(tmp_path):
+    """agents.vec_adapter.BatchedVecEnv over the native vector env against SB3's DummyVecEnv of
+    the same single envs (reference: SB3's own same-step autoreset): observations, rewards,
+    dones, terminal observations and TimeLimit.truncated agree step for step through
+    departures and time limits."""
+    import math
+
+    import gymnasium as gym
+    from flexgym.envs.base import FlightLimits
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.vec_adapter import BatchedVecEnv
+
+    kw = dict(structure="modal", aero="linear", n_elements_semispan=4, cache_dir=tmp_path,
+              max_episode_steps=12, limits=FlightLimits(bank=math.radians(15.0)))  # fmt: skip
+    n = 3
+    native = BatchedVecEnv(gym.make_vec(ROLL_ID, num_envs=n,
+                                        vectorization_mode="vector_entry_point", **kw))  # fmt: skip
+    dummy = DummyVecEnv([lambda: gym.make(ROLL_ID, **kw) for _ in range(n)])
+    native.seed(7)
+    dummy.seed(7)
+    np.testing.assert_array_equal(native.reset(), dummy.reset())
+    rng = np.random.default_rng(0)
+    ends = {"terminated": 0, "truncated": 0}
+    for k in range(30):
+        a = rng.uniform(-1, 1, (n, 3)).astype(np.float32)
+        native.step_async(a)
+        dummy.step_async(a)
+        (o1, r1, d1, i1), (o2, r2, d2, i2) = native.step_wait(), dummy.step_wait()
+        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-6, err_msg=f"step {k}")
+        np.testing.assert_allclose(r1, r2, rtol=1e-6, atol=1e-7, err_msg=f"step {k}")
+        np.testing.assert_array_equal(d1, d2)
+        for a1, a2 in zip(i1, i2, strict=True):
+            assert ("terminal_observation" in a1) == ("terminal_observation" in a2)
+            if "terminal_observation" in a2:
+                np.testing.assert_allclose(a1["terminal_observation"], a2["terminal_observation"],
+                                           rtol=1e-6, atol=1e-6)  # fmt: skip
+                assert a1["TimeLimit.truncated"] == a2["TimeLimit.truncated"]
+                ends["truncated" if a2["TimeLimit.truncated"] else "terminated"] += 1
+            assert a1["termination"] == a2["termination"]
+    assert ends["terminated"] > 0 and ends["truncated"] > 0, ends
