@@ -170,7 +170,7 @@ def test_snapshot_balancing_matches_dense(case):
     assert np.abs(H1 - H0).max() < 1e-9 * np.abs(H0).max()
 
 
-def test_error_bound_is_twice_the_discarded_hankel_singular_values():
+def test_error_bound_is_twice_the_discarded_hankel_singular_values(record):
     """Enns/Glover: ‖G − G_r‖∞ ≤ 2 Σ_{i>r} σ_i, and ≥ σ_{r+1}. Reference: the Hankel singular
     values from the two Gramians solved here (scipy's discrete Lyapunov solver), σ_i =
     sqrt(eig(W_c W_o)), and the H∞ error measured on a dense unit-circle grid."""
@@ -185,6 +185,9 @@ def test_error_bound_is_twice_the_discarded_hankel_singular_values():
     wo = sla.solve_discrete_lyapunov(A.T, C.T @ C)
     hsv = np.sort(np.sqrt(np.abs(np.linalg.eigvals(wc @ wo))))[::-1]
     rom = balanced_truncation(A, B, C, D, r, dt=1.0)
+    record("balanced truncation: H-infinity error bound 2 sum of discarded HSVs (r = 4 of 12)",
+           rom.error_bound, 2.0 * hsv[r:].sum(), 1e-8, "Enns / Glover bound, Gramians by "
+           "scipy's discrete Lyapunov solver", kind="validation")  # fmt: skip
     assert rom.error_bound == pytest.approx(2.0 * hsv[r:].sum(), rel=1e-8)
     w = np.linspace(0.0, np.pi, 4001)
     full = np.array([C @ np.linalg.solve(np.exp(1j * x) * np.eye(n) - A, B) for x in w])

@@ -148,7 +148,7 @@ def test_bad_batch_input_is_refused_by_name(cache):
         BatchedFlight.from_simulation(sim, 0)
 
 
-def test_a_moving_gust_front_arrives_on_the_step_it_reaches_the_wing(cache):
+def test_a_moving_gust_front_arrives_on_the_step_it_reaches_the_wing(cache, record):
     """Step n -> n+1 takes the gust at t_(n+1), where the new frame is. A 1-cos front carried by
     the wind toward the aircraft (w = −10 m/s along the flight path: 0.5 m per step) is placed
     so that the leading gust station is 0.1 m past it at t_10: the gusty member must leave the
@@ -178,5 +178,9 @@ def test_a_moving_gust_front_arrives_on_the_step_it_reaches_the_wing(cache):
     np.testing.assert_array_equal(gusty[:, 0], calm[:, 0])  # the still-air member is unchanged
     scale = np.maximum(np.abs(calm[:, 0]).max(axis=0), 1e-12)
     diff = (np.abs(gusty[:, 1] - calm[:, 1]) / scale).max(axis=1)
+    first = int(np.flatnonzero(diff > 1e-7)[0])
+    record("batched Eq. 14: step at which a wind-carried gust front reaches the wing", first,
+           arrive, 0.0, "penetration s = (P - p0 - w t).e_f of the calm trajectory",
+           unit="step", kind="validation")  # fmt: skip
     assert diff[:arrive].max() < 1e-10, diff
     assert diff[arrive] > 1e-7, diff

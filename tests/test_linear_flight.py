@@ -188,7 +188,7 @@ def _response(A, B, C, D, omega, dt):
                      for w in omega])  # fmt: skip
 
 
-def test_reduced_order_is_the_smallest_within_one_percent(cache):
+def test_reduced_order_is_the_smallest_within_one_percent(cache, record):
     """The documented criterion of the reduced aerodynamics: the smallest balanced-truncation
     order whose frequency response matches the full linear UVLM plant within 1 % of each
     output-input pair's peak (pairs floored at 1e-6 of the largest), reduced frequency ≤ 1 on the
@@ -210,7 +210,11 @@ def test_reduced_order_is_the_smallest_within_one_percent(cache):
     def error(p):
         return (np.abs(_response(p.A, p.B, p.C, p.D, omega, dt) - h_full) / scale).max()
 
-    assert error(rom) < 0.01
+    err = error(rom)
+    record(f"reduced aerodynamics (order {rom.order}): response error vs the full linear UVLM",
+           err, 0.0, "< 1 % of each pair's peak", "full linear UVLM plant (frequency response)",
+           passed=err < 0.01, kind="verification")  # fmt: skip
+    assert err < 0.01
     method = "slycot" if importlib.util.find_spec("slycot") else "scipy"  # as the flight's
     try:
         smaller = balance(full.A, full.B, full.C, full.D, dt, method).truncate(rom.order - 1)
@@ -219,7 +223,7 @@ def test_reduced_order_is_the_smallest_within_one_percent(cache):
     assert error(smaller) >= 0.01, rom.order
 
 
-def test_gust_response_follows_the_nonlinear_uvlm(cache):
+def test_gust_response_follows_the_nonlinear_uvlm(cache, record):
     """A uniform up-gust (0.2 m/s, G is z-down) met from trim: the Eq. 14 flight's load factor
     and root bending increments against the nonlinear UVLM's (same modal structure). Reference:
     the nonlinear solver; the two agree within 3 % (measured 0.8-1.0 % over 1-6 steps; the
@@ -239,4 +243,7 @@ def test_gust_response_follows_the_nonlinear_uvlm(cache):
     d_lin = run(lin, up) - run(lin, None)
     d_nl = run(nl, up) - run(nl, None)
     assert np.all(d_nl > 0) and np.all(d_lin > 0)
+    record("Eq. 14 up-gust 0.2 m/s: load-factor increment after 6 steps (sigma = 1.5)",
+           d_lin[-1, 0], d_nl[-1, 0], 0.03, "nonlinear UVLM, same modal structure",
+           kind="verification")  # fmt: skip
     assert np.all(np.abs(d_lin - d_nl) < 0.03 * np.abs(d_nl)), (d_lin, d_nl)

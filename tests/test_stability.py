@@ -114,7 +114,7 @@ def test_singular_shift_is_a_typed_error(system):
         discrete_eigenvalues(system, 4, shift=1.0)
 
 
-def test_damping_ratio_is_that_of_the_discrete_pole(system):
+def test_damping_ratio_is_that_of_the_discrete_pole(system, record):
     """Each mode's damping against its discrete eigenvalue z = exp(λ Δt): a damped oscillator
     ẍ + 2ζω ẋ + ω² x = 0 sampled at Δt has |z| = exp(−ζωΔt) and arg z = ω√(1−ζ²)Δt, so
     ζ = −ln|z| / |ln z| (reference: that closed form; sign included, both ways: |z| < 1 is
@@ -134,6 +134,9 @@ def test_damping_ratio_is_that_of_the_discrete_pole(system):
         w, dt = 3.0, system.dt
         z = np.exp((-zeta * w + 1j * w * np.sqrt(1 - zeta**2)) * dt)
         lam = continuous(np.array([z]), dt)[0]
+        record(f"stability: damping ratio of a sampled oscillator, zeta = {zeta:g}",
+               -lam.real / abs(lam), zeta, 1e-12, "closed form z = exp(lambda dt) of the "
+               "damped oscillator", kind="validation")  # fmt: skip
         assert -lam.real / abs(lam) == pytest.approx(zeta, rel=1e-12)
 
 
