@@ -31,6 +31,8 @@ from flexgym.fidelity import check_fidelity
 from flexgym.scenarios.hale import build_simulation
 
 DIFFICULTIES = ("easy", "medium", "hard")
+#: the gust preview's look-ahead distances (m ahead of the wing root along the flight track)
+PREVIEW_DISTANCES = (5.0, 10.0, 20.0)
 
 
 @dataclass(frozen=True)
@@ -323,6 +325,14 @@ class FlexibleAircraftEnv(gym.Env):
             "coupling_converged": out.coupling_converged,
             "deflections": dict(controls, **({"thrust": thrust} if thrust is not None else {})),
         }
+
+    def gust_ahead(self, out: FlightOutputs) -> np.ndarray:
+        """(len(PREVIEW_DISTANCES), 3) air velocity in G at the look-ahead points on the
+        horizontal track (what a forward-looking lidar measures)."""
+        yaw = out.euler[2]
+        ahead = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+        pts = out.position_g[None] + np.outer(PREVIEW_DISTANCES, ahead)
+        return np.asarray(self.sim.u_ext(pts, out.time), dtype=float)
 
     def _noise(self, scale: np.ndarray) -> np.ndarray:
         level = {"easy": 0.0, "medium": 0.0, "hard": 1.0}[self.difficulty]

@@ -6,7 +6,7 @@ import math
 
 import gymnasium as gym
 import numpy as np
-from flexgym.envs.base import Actuator, FlexibleAircraftEnv
+from flexgym.envs.base import PREVIEW_DISTANCES, Actuator, FlexibleAircraftEnv
 
 from flexgym.aero.gusts import OneMinusCosineGust
 from flexgym.aeroelastic.coupled import FlightOutputs
@@ -19,7 +19,6 @@ GUSTS = {
     "hard": {"length": (10.0, 120.0), "amplitude": (1.0, 3.0), "both_signs": True},
 }
 GUST_FRONT = 10.0  # m ahead of the wing root at reset (0.33 s of calm flight first)
-PREVIEW_DISTANCES = (5.0, 10.0, 20.0)  # m ahead of the wing root, along the flight path
 SCALE_N, SCALE_RATE, SCALE_ANGLE, SCALE_ACC, SCALE_SPEED, SCALE_GUST = (
     0.2, 10 * DEG, 20 * DEG, 5.0, 5.0, 3.0)  # fmt: skip
 #: sensor noise standard deviations in observation units (hard difficulty): load factor, pitch
@@ -199,11 +198,7 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
         return x.astype(np.float32)
 
     def _preview(self, out: FlightOutputs) -> np.ndarray:
-        yaw = out.euler[2]
-        ahead = np.array([math.cos(yaw), math.sin(yaw), 0.0])  # along the horizontal track
-        pts = out.position_g[None] + np.outer(PREVIEW_DISTANCES, ahead)
-        w = self.sim.u_ext(pts, out.time)
-        return -w[:, 2] / SCALE_GUST  # upward gust velocity
+        return -self.gust_ahead(out)[:, 2] / SCALE_GUST  # upward gust velocity (G is z-down)
 
     def _reward(self, out: FlightOutputs, action: np.ndarray, previous: np.ndarray) -> float:
         t = self.trim_outputs

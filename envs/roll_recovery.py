@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from flexgym.envs.base import Actuator, FlexibleAircraftEnv
+from flexgym.envs.base import PREVIEW_DISTANCES, Actuator, FlexibleAircraftEnv
 
 from flexgym.aero.turbulence import turbulence_field
 from flexgym.aeroelastic.coupled import FlightOutputs
@@ -21,6 +21,7 @@ SUCCESS_BANK = 1.0 * DEG  # |φ| below this ...
 SUCCESS_HOLD = 2.0  # ... for the last 2 s
 # observation scales (value / scale is order one)
 SCALE_ANGLE, SCALE_RATE, SCALE_SPEED, SCALE_TIP = 20 * DEG, 10 * DEG, 5.0, 1.0
+SCALE_GUST = 3.0  # m/s, the gust preview's scale
 #: sensor noise standard deviations in observation units (hard difficulty): attitude, rates,
 #: sideslip and alpha, airspeed, tip deflections
 _SENSOR_NOISE = np.array([0.2 * DEG / SCALE_ANGLE] * 2 + [0.2 * DEG / SCALE_RATE] * 3
@@ -51,7 +52,8 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
     | 3 | thrust (option) | 2 N per propeller | 4 N/s | > 0: more thrust |
 
     ## Observation Space
-    `Box(-inf, inf, (13,), float32)` (+1 with thrust), measured quantities scaled to order one:
+    `Box(-inf, inf, (13,), float32)` (+1 with thrust, +6 with `gust_preview=True`), measured
+    quantities scaled to order one:
 
     | Num | Observation | scale |
     |-----|-------------|-------|
@@ -63,6 +65,7 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
     | 7 | airspeed V − V_trim | 5 m/s |
     | 8-9 | right, left tip deflection − trim | 1 m |
     | 10-12 (13) | previous action | 1 |
+    | last 6 (option) | upward, then rightward gust velocity 5, 10, 20 m ahead (a lidar) | 3 m/s |
 
     At `difficulty="hard"` Gaussian sensor noise (0.2 deg, 0.2 deg/s, 0.1 m/s, 1 cm) is added.
 
@@ -99,10 +102,12 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
     ## Arguments
     `gym.make("flexgym/RollRecovery-v0", structure="modal", aero="nonlinear", sigma=1.5,
     pdih=0.25, dt=0.05, action_repeat=1, difficulty="medium", thrust_control=False,
-    turbulence=0.0, render_mode=None, max_episode_steps=600)`; see docs/envs.md for all of them.
+    turbulence=0.0, gust_preview=False, render_mode=None, max_episode_steps=600)`; see
+    docs/envs.md for all of them.
 
     ## Version History
-    * v0: initial release; `turbulence` added later (default 0: the same episodes).
+    * v0: initial release; `turbulence` and `gust_preview` added later (defaults: the same
+      episodes and observations).
     """
 
     actuators = (
@@ -114,17 +119,19 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
     default_dt = 0.05
     default_episode_seconds = 30.0
 
-    def __init__(self, thrust_control: bool = False, turbulence: float = 0.0, **kwargs) -> None:
+    def __init__(self, thrust_control: bool = False, turbulence: float = 0.0,
+                 gust_preview: bool = False, **kwargs) -> None:  # fmt: skip
         if not (isinstance(turbulence, (int, float)) and not isinstance(turbulence, bool)
                 and math.isfinite(turbulence) and 0.0 <= turbulence <= 5.0):  # fmt: skip
             raise ValueError(f"turbulence must be an RMS intensity in [0, 5] m/s, got "
                              f"{turbulence!r}")  # fmt: skip
         self.turbulence = float(turbulence)
+        self.gust_preview = bool(gust_preview)
         if thrust_control:
             self.actuators = (*type(self).actuators, Actuator("thrust", 2.0, 4.0))
         self.thrust_control = bool(thrust_control)
         super().__init__(**kwargs)
-        n = 10 + len(self.actuators)
+        n = 10 + len(self.actuators) + (2 * len(PREVIEW_DISTANCES) if self.gust_preview else 0)
         import gymnasium as gym
 
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n,), np.float32)
@@ -175,7 +182,12 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
         x[7] = (out.airspeed - t.airspeed) / SCALE_SPEED
         x[8:10] = (out.tip_deflection - t.tip_deflection) / SCALE_TIP
         x = x + self._noise(_SENSOR_NOISE)
-        return np.concatenate((x, self._previous_action)).astype(np.float32)
+        parts = [x, self._previous_action]
+        if self.gust_preview:  # upward, then rightward (across the track) air velocity ahead
+            w, yaw = self.gust_ahead(out), out.euler[2]
+            right = np.array([-math.sin(yaw), math.cos(yaw), 0.0])  # G is z-down: y right of x
+            parts += [-w[:, 2] / SCALE_GUST, (w @ right) / SCALE_GUST]
+        return np.concatenate(parts).astype(np.float32)
 
     def _reward(self, out: FlightOutputs, action: np.ndarray, previous: np.ndarray) -> float:
         n = len(action)

@@ -279,3 +279,23 @@ def test_a_complex_action_is_refused(cache):
     with pytest.raises(ValueError, match="action must be real"):
         env.step(np.array([0.1 + 0.2j, 0.0, 0.0]))
     assert env.sim.inputs == []  # nothing flown
+
+
+def test_roll_gust_preview_reads_the_turbulence_ahead(cache):
+    """gust_preview=True on RollRecovery in turbulence: the last six observations are the upward
+    and the rightward air velocity 5, 10, 20 m ahead on the track (scale 3 m/s), recomputed here
+    from the env's own turbulence field and the scripted outputs."""
+    env = scripted("flexgym/RollRecovery-v0", cache, _perturbed(3), turbulence=1.5,
+                   gust_preview=True)  # fmt: skip
+    assert env.observation_space.shape == (19,)
+    env.reset(seed=4)
+    field = env.sim.start["gust"]
+    for _ in range(12):  # the turbulence starts 10 m ahead of the wing root
+        obs, *_ = env.step(np.zeros(3))
+    o = env.sim.outputs_after(env.sim.n)
+    yaw = o.euler[2]
+    pts = o.position_g + np.outer([5.0, 10.0, 20.0], [np.cos(yaw), np.sin(yaw), 0.0])
+    w = field(pts, o.time)
+    want = np.r_[-w[:, 2], w @ np.array([-np.sin(yaw), np.cos(yaw), 0.0])] / 3.0
+    assert np.abs(want).max() > 1e-3  # the air ahead is not still
+    np.testing.assert_allclose(obs[-6:], want, rtol=1e-5, atol=1e-6)

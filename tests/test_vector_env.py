@@ -58,7 +58,8 @@ def _same_info(a: dict, b: dict, where: str):
         # record there: it drew it for max_episode_steps, the single env for the default length)
         ("flexgym/GustLoadAlleviation-Turbulence-v0", {}),
         ("flexgym/RollRecovery-v0",
-         {"limits": FlightLimits(bank=math.radians(15.0)), "turbulence": 1.0}),
+         {"limits": FlightLimits(bank=math.radians(15.0)), "turbulence": 1.0,
+          "gust_preview": True}),
     ],
 )
 def test_vector_env_equals_sync_vector_env_step_for_step(cache, env_id, extra):
