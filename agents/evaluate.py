@@ -295,9 +295,5 @@ def main(argv: list[str] | None = None) -> None:
         write_report(a.allow_dirty)
 
 
-#: episodes per cell member, [fast fidelity or not][RL member or not]: what the shared 2-core
-#: machine allowed (a nonlinear-aero roll episode is 600 steps of ~50 ms); the classical
-#: controllers are one member, an RL controller three (its seeds)
-
 if __name__ == "__main__":
     main()

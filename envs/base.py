@@ -33,6 +33,11 @@ from flexgym.scenarios.hale import build_simulation
 DIFFICULTIES = ("easy", "medium", "hard")
 #: the gust preview's look-ahead distances (m ahead of the wing root along the flight track)
 PREVIEW_DISTANCES = (5.0, 10.0, 20.0)
+#: where every task's gust or turbulence starts at reset: m ahead of the wing root (0.33 s of
+#: calm flight first)
+GUST_FRONT = 10.0
+#: turbulence length scale L (m), the MIL-HDBK-1797 / CS-25 value (2500 ft)
+TURBULENCE_LENGTH_SCALE = 762.0
 
 
 @dataclass(frozen=True)
@@ -325,6 +330,10 @@ class FlexibleAircraftEnv(gym.Env):
             "coupling_converged": out.coupling_converged,
             "deflections": dict(controls, **({"thrust": thrust} if thrust is not None else {})),
         }
+
+    def turbulence_record_length(self) -> float:
+        """m of air a turbulence record must cover: the episode at 30 m/s, with a margin."""
+        return 30.0 * self.time_limit + 200.0
 
     def gust_ahead(self, out: FlightOutputs) -> np.ndarray:
         """(len(PREVIEW_DISTANCES), 3) air velocity in G at the look-ahead points on the

@@ -6,7 +6,7 @@ import math
 
 import gymnasium as gym
 import numpy as np
-from flexgym.envs.base import PREVIEW_DISTANCES, Actuator, FlexibleAircraftEnv
+from flexgym.envs.base import GUST_FRONT, PREVIEW_DISTANCES, Actuator, FlexibleAircraftEnv
 
 from flexgym.aero.gusts import OneMinusCosineGust
 from flexgym.aeroelastic.coupled import FlightOutputs
@@ -18,7 +18,6 @@ GUSTS = {
     "medium": {"length": (10.0, 80.0), "amplitude": (0.5, 2.0), "both_signs": True},
     "hard": {"length": (10.0, 120.0), "amplitude": (1.0, 3.0), "both_signs": True},
 }
-GUST_FRONT = 10.0  # m ahead of the wing root at reset (0.33 s of calm flight first)
 SCALE_N, SCALE_RATE, SCALE_ANGLE, SCALE_ACC, SCALE_SPEED, SCALE_GUST = (
     0.2, 10 * DEG, 20 * DEG, 5.0, 5.0, 3.0)  # fmt: skip
 #: sensor noise standard deviations in observation units (hard difficulty): load factor, pitch

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from flexgym.envs.gust_load_alleviation import GUST_FRONT, GustLoadAlleviationEnv
+from flexgym.envs.base import GUST_FRONT, TURBULENCE_LENGTH_SCALE
+from flexgym.envs.gust_load_alleviation import GustLoadAlleviationEnv
 
 from flexgym.aero.turbulence import VonKarmanTurbulence
 
 #: vertical turbulence intensity σ_w (m/s) per difficulty
 INTENSITY = {"easy": 0.3, "medium": 0.6, "hard": 1.0}
-LENGTH_SCALE = 762.0  # m, the MIL-HDBK-1797 / CS-25 value (2500 ft)
 
 
 class GustLoadAlleviationTurbulenceEnv(GustLoadAlleviationEnv):
@@ -51,12 +51,12 @@ class GustLoadAlleviationTurbulenceEnv(GustLoadAlleviationEnv):
         sigma_w = (self.option_number(options, "turbulence_intensity", 0.0, 20.0)
                    if "turbulence_intensity" in options else INTENSITY[self.difficulty])
         seed = int(self.np_random.integers(2**31 - 1))
-        record = 30.0 * self.time_limit + 200.0  # m of air crossed, with a margin
+        record = self.turbulence_record_length()
         self.gust_parameters = {"turbulence_intensity": sigma_w, "turbulence_seed": seed}
         self._squares, self._samples = 0.0, 0
         return VonKarmanTurbulence(sigma_w, (0.0, 0.0, -1.0), component="vertical",
-                                   length_scale=LENGTH_SCALE, record_length=record, ds=0.5,
-                                   seed=seed, ramp_length=30.0,
+                                   length_scale=TURBULENCE_LENGTH_SCALE, record_length=record,
+                                   ds=0.5, seed=seed, ramp_length=30.0,
                                    front_position=(GUST_FRONT, 0.0, 0.0))  # fmt: skip
 
     def _record(self, out) -> None:

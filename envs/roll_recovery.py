@@ -5,7 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from flexgym.envs.base import PREVIEW_DISTANCES, Actuator, FlexibleAircraftEnv
+from flexgym.envs.base import (
+    GUST_FRONT,
+    PREVIEW_DISTANCES,
+    TURBULENCE_LENGTH_SCALE,
+    Actuator,
+    FlexibleAircraftEnv,
+)
 
 from flexgym.aero.turbulence import turbulence_field
 from flexgym.aeroelastic.coupled import FlightOutputs
@@ -126,6 +132,7 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
             raise ValueError(f"turbulence must be an RMS intensity in [0, 5] m/s, got "
                              f"{turbulence!r}")  # fmt: skip
         self.turbulence = float(turbulence)
+        self.turbulence_seed: int | None = None  # drawn at each reset when turbulence > 0
         self.gust_preview = bool(gust_preview)
         if thrust_control:
             self.actuators = (*type(self).actuators, Actuator("thrust", 2.0, 4.0))
@@ -165,11 +172,12 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
     def _turbulence(self, seed: int):
         """Vertical and lateral von Kármán components of intensity ``turbulence`` (L = 762 m),
         frozen in the air, starting 10 m ahead of the wing root with a 30 m ramp (G is z-down)."""
-        record = 30.0 * self.time_limit + 200.0  # m of air crossed, with a margin
         return turbulence_field("von_karman", self.turbulence, (0.0, 0.0, -1.0),
-                                components=("vertical", "lateral"), length_scale=762.0,
-                                record_length=record, ds=0.5, seed=seed, ramp_length=30.0,
-                                front_position=(10.0, 0.0, 0.0))  # fmt: skip
+                                components=("vertical", "lateral"),
+                                length_scale=TURBULENCE_LENGTH_SCALE,
+                                record_length=self.turbulence_record_length(), ds=0.5,
+                                seed=seed, ramp_length=30.0,
+                                front_position=(GUST_FRONT, 0.0, 0.0))  # fmt: skip
 
     def _observation(self, out: FlightOutputs) -> np.ndarray:
         t = self.trim_outputs
@@ -217,5 +225,5 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
         )
         info["is_success"] = bool(held and reason is None)
         if self.turbulence > 0.0:
-            info["turbulence_seed"] = getattr(self, "turbulence_seed", None)
+            info["turbulence_seed"] = self.turbulence_seed
         return info
