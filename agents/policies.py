@@ -11,11 +11,13 @@ from pathlib import Path
 import numpy as np
 
 from agents.classical import (
+    BANK_ID,
     GLA_ID,
     ROLL_ID,
     LinearFeedback,
     design_roll_lqr,
     design_root_moment_gain,
+    tune_bank_tracking_law,
     tune_output_feedback,
 )
 from agents.fidelities import env_folder
@@ -23,7 +25,8 @@ from agents.fidelities import env_folder
 Policy = Callable[[np.ndarray], np.ndarray]
 TRAINED = Path(__file__).resolve().parent / "trained"
 #: env kwargs of the whole study per task, on top of the fidelity (see train_all.sh)
-STUDY_KWARGS: dict[str, dict] = {ROLL_ID: {}, GLA_ID: {"dt": 0.05, "action_repeat": 1}}
+STUDY_KWARGS: dict[str, dict] = {ROLL_ID: {}, GLA_ID: {"dt": 0.05, "action_repeat": 1},
+                                 BANK_ID: {}}  # fmt: skip
 #: the classical designs of each task: name -> designer (run at the study settings)
 CLASSICAL: dict[str, dict[str, Callable[[], LinearFeedback]]] = {
     ROLL_ID: {"lqr": design_roll_lqr},
@@ -31,6 +34,7 @@ CLASSICAL: dict[str, dict[str, Callable[[], LinearFeedback]]] = {
         "root-moment": lambda: design_root_moment_gain(**STUDY_KWARGS[GLA_ID]),
         "tuned-feedback": lambda: tune_output_feedback(**STUDY_KWARGS[GLA_ID]),
     },
+    BANK_ID: {"tuned-feedback": tune_bank_tracking_law},
 }
 
 

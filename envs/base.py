@@ -30,7 +30,11 @@ from flexgym.aircraft.hale import SEMI_SPAN
 from flexgym.fidelity import check_fidelity
 from flexgym.scenarios.hale import build_simulation
 
-DIFFICULTIES = ("easy", "medium", "hard")
+#: the task versions: v0 (the first release: nonlinear UVLM by default, its level tables) and
+#: v1 (the fast fidelity by default, levels placed by the fidelity-gap map: docs/fidelity_gap.md)
+VERSIONS = (0, 1)
+#: the aerodynamics an env flies when none is named (v1: the balanced-truncated Eq. 14 model)
+DEFAULT_AERO = "reduced"
 #: the gust preview's look-ahead distances (m ahead of the wing root along the flight track)
 PREVIEW_DISTANCES = (5.0, 10.0, 20.0)
 #: where every task's gust or turbulence starts at reset: m ahead of the wing root (0.33 s of
@@ -82,6 +86,9 @@ class FlexibleAircraftEnv(gym.Env):
     actuators: tuple[Actuator, ...] = ()
     #: the keys ``reset(options=...)`` takes (each task documents them)
     reset_options: tuple[str, ...] = ()
+    #: version -> difficulty -> the level's settings (each task documents its table); every
+    #: level has ``noise``: whether Gaussian sensor noise is added
+    levels: dict[int, dict[str, dict]] = {}
     default_dt = 0.05
     default_action_repeat = 1
     default_episode_seconds = 30.0
@@ -89,12 +96,13 @@ class FlexibleAircraftEnv(gym.Env):
     def __init__(
         self,
         structure: str = "modal",
-        aero: str = "nonlinear",
+        aero: str = DEFAULT_AERO,
         sigma: float = 1.5,
         pdih: float = 0.25,
         dt: float | None = None,
         action_repeat: int | None = None,
         difficulty: str = "medium",
+        version: int = 1,
         render_mode: str | None = None,
         n_modes: int = 20,
         n_elements_semispan: int = 16,
@@ -104,8 +112,12 @@ class FlexibleAircraftEnv(gym.Env):
     ) -> None:
         # every argument is checked here, before the (possibly slow) trim
         check_fidelity(structure, aero)
-        if difficulty not in DIFFICULTIES:
-            raise ValueError(f"difficulty must be one of {DIFFICULTIES}, got {difficulty!r}")
+        if version not in self.levels:
+            raise ValueError(f"version must be one of {sorted(self.levels)} for "
+                             f"{type(self).__name__}, got {version!r}")  # fmt: skip
+        if difficulty not in self.levels[version]:
+            raise ValueError(f"difficulty must be one of {list(self.levels[version])} for "
+                             f"{type(self).__name__}-v{version}, got {difficulty!r}")  # fmt: skip
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma > 0):
@@ -122,6 +134,9 @@ class FlexibleAircraftEnv(gym.Env):
             limit_compute_threads(compute_threads)
         self.structure, self.aero = structure, aero
         self.sigma, self.pdih, self.difficulty = float(sigma), float(pdih), difficulty
+        self.version = int(version)
+        #: the level's settings (``levels[version][difficulty]``)
+        self.level = self.levels[self.version][difficulty]
         self.dt, self.action_repeat = float(dt), int(repeat)
         self.render_mode = render_mode
         self.limits = limits or FlightLimits()
@@ -344,10 +359,9 @@ class FlexibleAircraftEnv(gym.Env):
         return np.asarray(self.sim.u_ext(pts, out.time), dtype=float)
 
     def _noise(self, scale: np.ndarray) -> np.ndarray:
-        level = {"easy": 0.0, "medium": 0.0, "hard": 1.0}[self.difficulty]
-        if level == 0.0:
+        if not self.level["noise"]:
             return np.zeros_like(scale)
-        return level * scale * self.np_random.standard_normal(scale.shape)
+        return scale * self.np_random.standard_normal(scale.shape)
 
     # ---- rendering ------------------------------------------------------------------------------
     def render(self):

@@ -14,10 +14,12 @@ from flexgym.aeroelastic.coupled import FlightOutputs
 DEG = math.pi / 180.0
 #: gust length 2H (m), |U_ds| (m/s), whether down-gusts occur, per difficulty
 GUSTS = {
-    "easy": {"length": (20.0, 40.0), "amplitude": (0.5, 1.0), "both_signs": False},
-    "medium": {"length": (10.0, 80.0), "amplitude": (0.5, 2.0), "both_signs": True},
-    "hard": {"length": (10.0, 120.0), "amplitude": (1.0, 3.0), "both_signs": True},
+    "easy": {"length": (20.0, 40.0), "amplitude": (0.5, 1.0), "both_signs": False, "noise": False},
+    "medium": {"length": (10.0, 80.0), "amplitude": (0.5, 2.0), "both_signs": True, "noise": False},
+    "hard": {"length": (10.0, 120.0), "amplitude": (1.0, 3.0), "both_signs": True, "noise": True},
 }
+#: v1: placed by the fidelity-gap map (docs/fidelity_gap.md)
+GUSTS_V1 = GUSTS
 SCALE_N, SCALE_RATE, SCALE_ANGLE, SCALE_ACC, SCALE_SPEED, SCALE_GUST = (
     0.2, 10 * DEG, 20 * DEG, 5.0, 5.0, 3.0)  # fmt: skip
 #: sensor noise standard deviations in observation units (hard difficulty): load factor, pitch
@@ -110,6 +112,7 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
         Actuator("elevator", 5 * DEG, 60 * DEG),
     )
     reset_options = ("gust_length", "gust_amplitude")
+    levels = {0: GUSTS, 1: GUSTS_V1}
     default_dt = 0.025
     default_action_repeat = 2
     default_episode_seconds = 6.0
@@ -128,7 +131,7 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
 
     # ---- disturbance ----------------------------------------------------------------------------
     def _sample_disturbance(self, options: dict):
-        rng, lvl = self.np_random, GUSTS[self.difficulty]
+        rng, lvl = self.np_random, self.level
         if "gust_length" in options:
             length = self.option_number(options, "gust_length", 1e-3)
         else:

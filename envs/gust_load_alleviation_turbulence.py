@@ -8,7 +8,11 @@ from flexgym.envs.gust_load_alleviation import GustLoadAlleviationEnv
 from flexgym.aero.turbulence import VonKarmanTurbulence
 
 #: vertical turbulence intensity σ_w (m/s) per difficulty
-INTENSITY = {"easy": 0.3, "medium": 0.6, "hard": 1.0}
+INTENSITY = {"easy": {"intensity": 0.3, "noise": False},
+             "medium": {"intensity": 0.6, "noise": False},
+             "hard": {"intensity": 1.0, "noise": True}}  # fmt: skip
+#: v1: placed by the fidelity-gap map (docs/fidelity_gap.md)
+INTENSITY_V1 = INTENSITY
 
 
 class GustLoadAlleviationTurbulenceEnv(GustLoadAlleviationEnv):
@@ -46,10 +50,14 @@ class GustLoadAlleviationTurbulenceEnv(GustLoadAlleviationEnv):
 
     default_episode_seconds = 10.0
     reset_options = ("turbulence_intensity",)
+    levels = {0: INTENSITY, 1: INTENSITY_V1}
 
     def _sample_disturbance(self, options: dict):
-        sigma_w = (self.option_number(options, "turbulence_intensity", 0.0, 20.0)
-                   if "turbulence_intensity" in options else INTENSITY[self.difficulty])
+        sigma_w = (
+            self.option_number(options, "turbulence_intensity", 0.0, 20.0)
+            if "turbulence_intensity" in options
+            else self.level["intensity"]
+        )
         seed = int(self.np_random.integers(2**31 - 1))
         record = self.turbulence_record_length()
         self.gust_parameters = {"turbulence_intensity": sigma_w, "turbulence_seed": seed}

@@ -5,37 +5,32 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from flexgym.envs.base import (
-    GUST_FRONT,
-    PREVIEW_DISTANCES,
-    TURBULENCE_LENGTH_SCALE,
-    Actuator,
-    FlexibleAircraftEnv,
+from flexgym.envs.lateral import (  # noqa: F401  (the scales: re-exported for the v0 users)
+    DEG,
+    SCALE_ANGLE,
+    SCALE_GUST,
+    SCALE_RATE,
+    SCALE_SPEED,
+    SCALE_TIP,
+    LateralFlightEnv,
+    flight_sensors,
 )
 
-from flexgym.aero.turbulence import turbulence_field
 from flexgym.aeroelastic.coupled import FlightOutputs
 
-DEG = math.pi / 180.0
 #: initial bank magnitude (deg), sideslip and body-rate bounds (deg, deg/s), per difficulty
 STARTS = {
-    "easy": {"bank": (5.0, 10.0), "sideslip": 0.0, "rates": 0.0},
-    "medium": {"bank": (10.0, 20.0), "sideslip": 2.0, "rates": 1.0},
-    "hard": {"bank": (20.0, 40.0), "sideslip": 5.0, "rates": 3.0},
+    "easy": {"bank": (5.0, 10.0), "sideslip": 0.0, "rates": 0.0, "noise": False},
+    "medium": {"bank": (10.0, 20.0), "sideslip": 2.0, "rates": 1.0, "noise": False},
+    "hard": {"bank": (20.0, 40.0), "sideslip": 5.0, "rates": 3.0, "noise": True},
 }
+#: v1: placed by the fidelity-gap map (docs/fidelity_gap.md)
+STARTS_V1 = STARTS
 SUCCESS_BANK = 1.0 * DEG  # |φ| below this ...
 SUCCESS_HOLD = 2.0  # ... for the last 2 s
-# observation scales (value / scale is order one)
-SCALE_ANGLE, SCALE_RATE, SCALE_SPEED, SCALE_TIP = 20 * DEG, 10 * DEG, 5.0, 1.0
-SCALE_GUST = 3.0  # m/s, the gust preview's scale
-#: sensor noise standard deviations in observation units (hard difficulty): attitude, rates,
-#: sideslip and alpha, airspeed, tip deflections
-_SENSOR_NOISE = np.array([0.2 * DEG / SCALE_ANGLE] * 2 + [0.2 * DEG / SCALE_RATE] * 3
-                         + [0.2 * DEG / SCALE_ANGLE] * 2 + [0.1 / SCALE_SPEED]
-                         + [0.01 / SCALE_TIP] * 2)  # fmt: skip
 
 
-class RollRecoveryEnv(FlexibleAircraftEnv):
+class RollRecoveryEnv(LateralFlightEnv):
     """
     ## Description
     The flexible HALE aircraft of Hesse, Murua & Palacios (2014) flies trimmed at 30 m/s and
@@ -116,35 +111,13 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
       episodes and observations).
     """
 
-    actuators = (
-        Actuator("aileron", 10 * DEG, 40 * DEG),
-        Actuator("rudder", 10 * DEG, 40 * DEG),
-        Actuator("elevator", 5 * DEG, 40 * DEG),
-    )
     reset_options = ("roll_deg", "sideslip_deg", "rates_deg")
+    levels = {0: STARTS, 1: STARTS_V1}
     default_dt = 0.05
     default_episode_seconds = 30.0
 
-    def __init__(self, thrust_control: bool = False, turbulence: float = 0.0,
-                 gust_preview: bool = False, **kwargs) -> None:  # fmt: skip
-        if not (isinstance(turbulence, (int, float)) and not isinstance(turbulence, bool)
-                and math.isfinite(turbulence) and 0.0 <= turbulence <= 5.0):  # fmt: skip
-            raise ValueError(f"turbulence must be an RMS intensity in [0, 5] m/s, got "
-                             f"{turbulence!r}")  # fmt: skip
-        self.turbulence = float(turbulence)
-        self.turbulence_seed: int | None = None  # drawn at each reset when turbulence > 0
-        self.gust_preview = bool(gust_preview)
-        if thrust_control:
-            self.actuators = (*type(self).actuators, Actuator("thrust", 2.0, 4.0))
-        self.thrust_control = bool(thrust_control)
-        super().__init__(**kwargs)
-        n = 10 + len(self.actuators) + (2 * len(PREVIEW_DISTANCES) if self.gust_preview else 0)
-        import gymnasium as gym
-
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n,), np.float32)
-
     def _sample_start(self, options: dict) -> dict:
-        rng, lvl = self.np_random, STARTS[self.difficulty]
+        rng, lvl = self.np_random, self.level
         bank = math.degrees(self.limits.bank)
         if "roll_deg" in options:  # a start beyond the bank limit would end at once
             roll = self.option_number(options, "roll_deg", -bank, bank) * DEG
@@ -162,39 +135,12 @@ class RollRecoveryEnv(FlexibleAircraftEnv):
             rates = rates * DEG
         else:
             rates = rng.uniform(-1, 1, 3) * lvl["rates"] * DEG
-        start = {"roll": roll, "sideslip": sideslip, "rates": rates}
-        self.turbulence_seed = None
-        if self.turbulence > 0.0:  # drawn after the start: a seed fixes both
-            self.turbulence_seed = int(rng.integers(2**31 - 1))
-            start["gust"] = self._turbulence(self.turbulence_seed).velocity
-        return start
-
-    def _turbulence(self, seed: int):
-        """Vertical and lateral von Kármán components of intensity ``turbulence`` (L = 762 m),
-        frozen in the air, starting 10 m ahead of the wing root with a 30 m ramp (G is z-down)."""
-        return turbulence_field("von_karman", self.turbulence, (0.0, 0.0, -1.0),
-                                components=("vertical", "lateral"),
-                                length_scale=TURBULENCE_LENGTH_SCALE,
-                                record_length=self.turbulence_record_length(), ds=0.5,
-                                seed=seed, ramp_length=30.0,
-                                front_position=(GUST_FRONT, 0.0, 0.0))  # fmt: skip
+        return self._draw_turbulence({"roll": roll, "sideslip": sideslip, "rates": rates})
 
     def _observation(self, out: FlightOutputs) -> np.ndarray:
-        t = self.trim_outputs
-        x = np.empty(10)  # np.r_ cost more than the reduced-order step itself
-        x[0] = out.euler[0] / SCALE_ANGLE
-        x[1] = (out.euler[1] - t.euler[1]) / SCALE_ANGLE
-        x[2:5] = out.rates / SCALE_RATE
-        x[5] = out.sideslip / SCALE_ANGLE
-        x[6] = (out.alpha - t.alpha) / SCALE_ANGLE
-        x[7] = (out.airspeed - t.airspeed) / SCALE_SPEED
-        x[8:10] = (out.tip_deflection - t.tip_deflection) / SCALE_TIP
-        x = x + self._noise(_SENSOR_NOISE)
-        parts = [x, self._previous_action]
-        if self.gust_preview:  # upward, then rightward (across the track) air velocity ahead
-            w, yaw = self.gust_ahead(out), out.euler[2]
-            right = np.array([-math.sin(yaw), math.cos(yaw), 0.0])  # G is z-down: y right of x
-            parts += [-w[:, 2] / SCALE_GUST, (w @ right) / SCALE_GUST]
+        parts = [self.sensed(out), self._previous_action]
+        if self.gust_preview:
+            parts.append(self.preview_up_and_right(out))
         return np.concatenate(parts).astype(np.float32)
 
     def _reward(self, out: FlightOutputs, action: np.ndarray, previous: np.ndarray) -> float:

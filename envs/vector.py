@@ -26,6 +26,7 @@ import dataclasses
 
 import gymnasium as gym
 import numpy as np
+from flexgym.envs.base import DEFAULT_AERO
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -50,7 +51,7 @@ class FlexibleAircraftVectorEnv(VectorEnv):
     ) -> None:
         if isinstance(num_envs, bool) or int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        aero = env_kwargs.get("aero", "nonlinear")
+        aero = env_kwargs.get("aero", DEFAULT_AERO)
         if aero not in BATCHED_AERO:
             raise ValueError(
                 f"the native vector env flies the Eq. 14 fidelities, aero in {BATCHED_AERO}; "
@@ -189,10 +190,17 @@ def _factory(env_class_path: str, env_id: str):
     return make
 
 
-roll_recovery = _factory("flexgym.envs.roll_recovery:RollRecoveryEnv", "flexgym/RollRecovery-v0")
-gust_load_alleviation = _factory("flexgym.envs.gust_load_alleviation:GustLoadAlleviationEnv",
-                                 "flexgym/GustLoadAlleviation-v0")  # fmt: skip
-gust_load_alleviation_turbulence = _factory(
-    "flexgym.envs.gust_load_alleviation_turbulence:GustLoadAlleviationTurbulenceEnv",
-    "flexgym/GustLoadAlleviation-Turbulence-v0",
-)
+def _register_factories() -> None:
+    """One creator per id (flexgym.envs.VECTOR_ENTRY_POINTS names them)."""
+    from flexgym.envs import ENV_IDS, VECTOR_ENTRY_POINTS
+
+    for env_id, (entry_point, _) in ENV_IDS.items():
+        name = VECTOR_ENTRY_POINTS[env_id].split(":")[1]
+        globals()[name] = _factory(entry_point, env_id)
+
+
+_register_factories()
+# the first release's names of the v0 creators
+roll_recovery = roll_recovery_v0  # noqa: F821
+gust_load_alleviation = gust_load_alleviation_v0  # noqa: F821
+gust_load_alleviation_turbulence = gust_load_alleviation_turbulence_v0  # noqa: F821

@@ -60,6 +60,10 @@ def _same_info(a: dict, b: dict, where: str):
         ("flexgym/RollRecovery-v0",
          {"limits": FlightLimits(bank=math.radians(15.0)), "turbulence": 1.0,
           "gust_preview": True}),
+        # the maneuver task: commands drawn per sub-env; random actions reach a 0.5 deg bank limit
+        # in some of the 12-step episodes (a 1 deg one in none)
+        ("flexgym/BankTracking-v1",
+         {"limits": FlightLimits(bank=math.radians(0.5)), "turbulence": 1.0}),
     ],
 )
 def test_vector_env_equals_sync_vector_env_step_for_step(cache, env_id, extra):
@@ -73,7 +77,8 @@ def test_vector_env_equals_sync_vector_env_step_for_step(cache, env_id, extra):
     _same_info(info_b, info_s, "reset")
     drawn = {"flexgym/RollRecovery-v0": lambda: obs_b[:, 0],
              "flexgym/GustLoadAlleviation-v0": lambda: info_b["gust_length"],
-             "flexgym/GustLoadAlleviation-Turbulence-v0": lambda: info_b["turbulence_seed"]}
+             "flexgym/GustLoadAlleviation-Turbulence-v0": lambda: info_b["turbulence_seed"],
+             "flexgym/BankTracking-v1": lambda: obs_b[:, 17]}  # the first commanded bank
     start = drawn[env_id]()
     assert np.ptp(start) > 0  # each sub-env drew its own start (bank, gust) from its own seed
     rng = np.random.default_rng(0)
@@ -87,7 +92,7 @@ def test_vector_env_equals_sync_vector_env_step_for_step(cache, env_id, extra):
         ends["terminated"] += int(rb[2].sum())
         ends["truncated"] += int(rb[3].sum())
     assert ends["truncated"] > 0, ends  # time limit and its autoreset covered
-    if "RollRecovery" in env_id:
+    if "RollRecovery" in env_id or "BankTracking" in env_id:
         assert ends["terminated"] > 0, ends  # departures and their autoreset covered
     # a masked reset of one sub-env
     mask = np.array([False, True, False])

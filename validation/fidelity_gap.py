@@ -85,11 +85,12 @@ def points(task: str, quick: bool = False) -> list[dict]:
 
 
 def _env(task: str, fidelity: str, sigma: float):
-    from agents.fidelities import fidelity_kwargs
     from flexgym.envs.base import FlightLimits
     from flexgym.envs.gust_load_alleviation import GustLoadAlleviationEnv
     from flexgym.envs.gust_load_alleviation_turbulence import GustLoadAlleviationTurbulenceEnv
     from flexgym.envs.roll_recovery import RollRecoveryEnv
+
+    from agents.fidelities import fidelity_kwargs
 
     cls = {"roll": RollRecoveryEnv, "gust": GustLoadAlleviationEnv,
            "turbulence": GustLoadAlleviationTurbulenceEnv}[task]  # fmt: skip
@@ -151,8 +152,11 @@ def metrics(task: str, run: dict) -> dict:
     if task == "roll":
         above = np.flatnonzero(np.abs(phi) >= 1.0)
         recovered = above.size == 0 or above[-1] + 1 < len(t)
-        out["time_to_recover"] = (float(t[above[-1] + 1]) if above.size else 0.0) if (
-            recovered and run["error"] is None) else None
+        out["time_to_recover"] = (
+            (float(t[above[-1] + 1]) if above.size else 0.0)
+            if (recovered and run["error"] is None)
+            else None
+        )
         out["final_bank_deg"] = float(phi[-1])
     return out
 
@@ -250,8 +254,7 @@ def main(argv: list[str] | None = None) -> None:
         configs = sorted({(r[0] if r[0] == "roll" else "gust", r[1], r[2]) for r in runs})
         map_tasks(client, warm, [(c, {}) for c in configs], desc="models")
         # the expensive (nonlinear UVLM) runs first, so the cheap ones fill the tail
-        order = sorted(range(len(runs)), key=lambda k: runs[k][1] not in (TRUTH,
-                                                                          "modal-nonlinear"))
+        order = sorted(range(len(runs)), key=lambda k: runs[k][1] not in (TRUTH, "modal-nonlinear"))
         flown = map_tasks(client, fly, [(runs[k][:4] + (runs[k][5],), {}) for k in order],
                           desc="runs")  # fmt: skip
     results = [None] * len(runs)

@@ -19,21 +19,34 @@ HEADER = """# Gymnasium environments
 
 The top-level `envs/` folder is installed as the subpackage **`flexgym.envs`** (setuptools
 `package-dir`), so nothing named `envs` lands in site-packages. `import flexgym` registers the
-ids; `gym.make("flexgym:flexgym/RollRecovery-v0")` imports flexgym itself.
+ids; `gym.make("flexgym:flexgym/RollRecovery-v1")` imports flexgym itself.
 
 ```python
 import gymnasium as gym
 import flexgym  # registers the ids
 
-env = gym.make("flexgym/RollRecovery-v0", structure="modal", difficulty="medium")
+env = gym.make("flexgym/RollRecovery-v1")  # the fast fidelity: modal structure, reduced Eq. 14
+truth = gym.make("flexgym/RollRecovery-v1", structure="nonlinear", aero="nonlinear")
 obs, info = env.reset(seed=0)
 obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 ```
 
+## Versions
+
+* **v1** (current): every task defaults to the fast fidelity (`structure="modal"`,
+  `aero="reduced"`: the balanced truncation of Eq. 14, thousands of steps per second); the truth
+  (geometrically-exact beam + nonlinear UVLM, about 19 agent steps per second) is
+  `structure="nonlinear", aero="nonlinear"`. The levels are placed by the fidelity-gap map
+  (docs/fidelity_gap.md). New in v1: `flexgym/BankTracking-v1`, the maneuver task.
+* **v0** (deprecated, kept so that the first release's results replay): the nonlinear UVLM by
+  default (`aero="nonlinear"`) and the first release's level tables; Gymnasium warns that it is
+  out of date. The committed RL and classical baselines (docs/agents.md) were trained and
+  flown on v0.
+
 ## Ids and defaults
 
-| id | class | max_episode_steps | dt (s) | action_repeat | agent rate |
-|----|-------|-------------------|--------|---------------|------------|
+| id | class | default aero | max_episode_steps | dt (s) | action_repeat | agent rate |
+|----|-------|--------------|-------------------|--------|---------------|------------|
 {ids}
 
 ## Keyword arguments common to every task
@@ -41,12 +54,13 @@ obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 | argument | default | meaning |
 |----------|---------|---------|
 | `structure` | `"modal"` | `nonlinear` (geometrically-exact beam), `modal` (20 free-free modes about the trim, nonlinear rigid body), `mean-axes`, `rigid` |
-| `aero` | `"nonlinear"` | `nonlinear`: the UVLM on the moving, deformed lattice; `linear`: Eq. 14, the linear UVLM frozen in the body frame coupled to the modal structure (about 16x faster; docs/linear_flight.md); `reduced`: its balanced truncation (first build at the reference mesh takes minutes, then cached); the last two need a modal structure |
+| `aero` | `"reduced"` (v0: `"nonlinear"`) | `nonlinear`: the UVLM on the moving, deformed lattice; `linear`: Eq. 14, the linear UVLM frozen in the body frame coupled to the modal structure (about 16x faster; docs/linear_flight.md); `reduced`: its balanced truncation (first build at the reference mesh takes minutes, then cached); the last two need a modal structure |
 | `sigma` | 1.5 | stiffness factor σ of the wing (1.5: very flexible; 5000: nearly rigid) |
 | `pdih` | 0.25 | fraction of the semi-span in the 20° dihedral outer member, in [0, 1/2] |
 | `dt` | per task | simulation step (s), in (0, 0.1] |
 | `action_repeat` | per task | simulation steps per agent step |
-| `difficulty` | `"medium"` | `easy` / `medium` / `hard`: initial conditions, disturbances, sensor noise |
+| `difficulty` | `"medium"` | a level of the task's table (`easy` / `medium` / `hard`): initial conditions, disturbances, sensor noise |
+| `version` | set by the id | the task version whose level table is used (0 or 1); `gym.make` sets it from the id |
 | `max_episode_steps` | per id | agent steps before truncation (Gymnasium's TimeLimit) |
 | `render_mode` | None | `"rgb_array"`: the deformed aircraft from behind and from the side, with the roll trace |
 | `n_modes`, `n_elements_semispan` | 20, 16 | discretization |
@@ -85,15 +99,23 @@ the default `fork` start method: flexgym selects numba's fork-safe `workqueue` t
 def main() -> str:
     from flexgym.envs import ENV_IDS
 
+    from flexgym.envs import ENV_KWARGS, LATEST
+    from flexgym.envs.base import DEFAULT_AERO
+
     lines, sections = [], []
     for env_id, (entry, steps) in ENV_IDS.items():
         module, name = entry.split(":")
         cls = getattr(importlib.import_module(module), name)
         rate = 1.0 / (cls.default_dt * cls.default_action_repeat)
-        lines.append(f"| `{env_id}` | `{name}` | {steps} | {cls.default_dt} | "
+        aero = ENV_KWARGS[env_id].get("aero", DEFAULT_AERO)
+        lines.append(f"| `{env_id}` | `{name}` | `{aero}` | {steps} | {cls.default_dt} | "
                      f"{cls.default_action_repeat} | {rate:g} Hz |")  # fmt: skip
+    for latest in LATEST.values():  # one section per task: its class documents every version
+        entry = ENV_IDS[latest][0]
+        module, name = entry.split(":")
+        cls = getattr(importlib.import_module(module), name)
         doc = inspect.cleandoc(cls.__doc__).replace("## ", "### ")
-        sections.append(f"## `{env_id}`\n\n{doc}\n")
+        sections.append(f"## `{latest}`\n\n{doc}\n")
     study = json.loads((ROOT / "validation" / "results" / "gust_timestep.json").read_text())
     rows = [f"| {r['dt']} | {r['peak_root_bending_increment']:.2f} | "
             f"{r['error_vs_extrapolated']:+.2%} |" for r in study["runs"]]  # fmt: skip

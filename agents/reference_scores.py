@@ -1,0 +1,91 @@
+"""The reference returns behind the v1 tasks' normalized scores (flexgym.envs.scores).
+
+For every v1 task and level this flies the open loop and each reference controller of agents/
+(the classical designs of :data:`agents.policies.CLASSICAL`) on the evaluation seeds
+(``EVAL_SEED + i``, disjoint from every design's and every RL run's seeds) at the fast fidelity
+(the v1 default, modal-reduced) through the native vector env, one episode per sub-env, and
+writes the mean returns to envs/reference_scores.json (shipped with the package). The best
+reference per level defines the score's 1.
+
+Run: ``python -m agents.reference_scores`` (about 3 minutes on 2 cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import gymnasium as gym
+import numpy as np
+from flexgym.envs import LATEST
+from flexgym.envs.scores import REFERENCE_FILE
+
+from agents.classical import BANK_ID, GLA_ID, ROLL_ID
+from agents.policies import CLASSICAL, classical_policy
+from agents.study import EVAL_SEED, ROOT
+from flexgym import provenance
+
+#: v1 id -> (the task whose classical designs it uses, their names)
+REFERENCES = {
+    LATEST["RollRecovery"]: (ROLL_ID, list(CLASSICAL[ROLL_ID])),
+    LATEST["GustLoadAlleviation"]: (GLA_ID, list(CLASSICAL[GLA_ID])),
+    LATEST["GustLoadAlleviation-Turbulence"]: (GLA_ID, list(CLASSICAL[GLA_ID])),
+    LATEST["BankTracking"]: (BANK_ID, list(CLASSICAL[BANK_ID])),
+}
+LEVELS = ("easy", "medium", "hard")
+EPISODES = 30
+
+
+def fly_batch(env_id: str, policy, difficulty: str, episodes: int = EPISODES) -> dict:
+    """One episode per sub-env of the native vector env from seeds EVAL_SEED + i (``policy``
+    None: the open loop): the mean and standard deviation of the returns and the success rate."""
+    venv = gym.make_vec(env_id, num_envs=episodes, vectorization_mode="vector_entry_point",
+                        difficulty=difficulty)  # fmt: skip
+    obs, _ = venv.reset(seed=[EVAL_SEED + i for i in range(episodes)])
+    returns = np.zeros(episodes)
+    done = np.zeros(episodes, bool)
+    success = np.zeros(episodes, bool)
+    zero = np.zeros(venv.action_space.shape, np.float32)
+    while not done.all():
+        actions = zero if policy is None else np.stack([policy(o) for o in obs]).astype(np.float32)
+        obs, r, term, trunc, info = venv.step(actions)
+        returns += np.where(done, 0.0, r)
+        ended = (term | trunc) & ~done
+        success[ended] = np.asarray(info["is_success"])[ended]
+        done |= ended
+    venv.close()
+    return {"mean_return": float(returns.mean()), "std_return": float(returns.std()),
+            "success_rate": float(success.mean())}  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--episodes", type=int, default=EPISODES)
+    provenance.add_dirty_option(ap)
+    args = ap.parse_args(argv)
+    prov = provenance.start(ROOT, args.allow_dirty)
+    tasks: dict = {}
+    for env_id, (design_task, names) in REFERENCES.items():
+        laws = {name: classical_policy(design_task, name) for name in names}
+        tasks[env_id] = {}
+        for level in LEVELS:
+            row = {"open_loop_run": fly_batch(env_id, None, level, args.episodes)}
+            row["reference_runs"] = {name: fly_batch(env_id, law, level, args.episodes)
+                                     for name, law in laws.items()}  # fmt: skip
+            best = max(row["reference_runs"], key=lambda k: row["reference_runs"][k]["mean_return"])
+            row.update(
+                open_loop=row["open_loop_run"]["mean_return"],
+                best=row["reference_runs"][best]["mean_return"],
+                best_name=best,
+                references={k: v["mean_return"] for k, v in row["reference_runs"].items()},
+            )
+            tasks[env_id][level] = row
+            print(f"{env_id} {level}: open loop {row['open_loop']:.1f}, best {best} "
+                  f"{row['best']:.1f}", flush=True)  # fmt: skip
+    data = {"fidelity": "modal-reduced (the v1 default)", "episodes": args.episodes,
+            "seeds": f"{EVAL_SEED}..{EVAL_SEED + args.episodes - 1}", "tasks": tasks}  # fmt: skip
+    prov.write_json(REFERENCE_FILE, data)
+    print(f"wrote {REFERENCE_FILE}")
+
+
+if __name__ == "__main__":
+    main()
