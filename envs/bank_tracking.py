@@ -121,7 +121,6 @@ class BankTrackingEnv(LateralFlightEnv):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
-        self.moment_scale = 0.1 * float(np.abs(self.trim_outputs.root_bending).mean())
         self.commands: tuple[tuple[float, float], ...] = ((0.0, 0.0),)
 
     # ---- the command schedule -------------------------------------------------------------------

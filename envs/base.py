@@ -26,9 +26,9 @@ import gymnasium as gym
 import numpy as np
 
 from flexgym.aeroelastic.coupled import CoupledSimulation, FlightOutputs
-from flexgym.aircraft.hale import SEMI_SPAN
+from flexgym.aircraft.hale import FLIGHT_SPEED, PAYLOAD, SEMI_SPAN
 from flexgym.fidelity import check_fidelity
-from flexgym.scenarios.hale import build_simulation
+from flexgym.scenarios.hale import SOFTEST_TRIMMED_SIGMA, build_simulation
 
 #: the task versions: v0 (the first release: nonlinear UVLM by default, its level tables) and
 #: v1 (the fast fidelity by default, levels placed by the fidelity-gap map: docs/fidelity_gap.md)
@@ -51,6 +51,40 @@ class Actuator:
     control: str  # "aileron", "aileron_left", "elevator", ... or "thrust"
     limit: float  # rad (N for thrust) about the trim value
     rate: float  # rad/s (N/s for thrust)
+
+
+@dataclass(frozen=True)
+class AircraftVariant:
+    """One aircraft of the domain randomization, relative to the env's nominal one: stiffness
+    σ × ``stiffness``, dihedral fraction pdih + ``dihedral``, payload × ``payload``, trimmed
+    airspeed × ``airspeed``."""
+
+    stiffness: float = 1.0
+    dihedral: float = 0.0
+    payload: float = 1.0
+    airspeed: float = 1.0
+
+
+NOMINAL = AircraftVariant()
+#: ``randomize="train"``: one of these per episode (the nominal aircraft and each parameter
+#: moved alone to either end of its training range: σ × 0.85-1.35, pdih ± 0.05, payload × 0.8-1.2,
+#: airspeed 28-32 m/s at the nominal 30 m/s)
+TRAINING_VARIANTS = (
+    NOMINAL,
+    AircraftVariant(stiffness=0.85), AircraftVariant(stiffness=1.35),
+    AircraftVariant(dihedral=-0.05), AircraftVariant(dihedral=0.05),
+    AircraftVariant(payload=0.8), AircraftVariant(payload=1.2),
+    AircraftVariant(airspeed=28 / 30), AircraftVariant(airspeed=32 / 30),
+)  # fmt: skip
+#: ``randomize="test"``: held out, each parameter beyond its training range (σ × 0.75 and 2,
+#: pdih ± 0.1, payload × 0.6 and 1.4, airspeed 26 and 34 m/s at the nominal 30 m/s)
+HELD_OUT_VARIANTS = (
+    AircraftVariant(stiffness=0.75), AircraftVariant(stiffness=2.0),
+    AircraftVariant(dihedral=-0.1), AircraftVariant(dihedral=0.1),
+    AircraftVariant(payload=0.6), AircraftVariant(payload=1.4),
+    AircraftVariant(airspeed=26 / 30), AircraftVariant(airspeed=34 / 30),
+)  # fmt: skip
+VARIANT_SETS = {"train": TRAINING_VARIANTS, "test": HELD_OUT_VARIANTS}
 
 
 @dataclass(frozen=True)
@@ -109,6 +143,7 @@ class FlexibleAircraftEnv(gym.Env):
         cache_dir: str | Path | None = None,
         compute_threads: int | None = 1,
         limits: FlightLimits | None = None,
+        randomize: str | None = None,
     ) -> None:
         # every argument is checked here, before the (possibly slow) trim
         check_fidelity(structure, aero)
@@ -130,6 +165,9 @@ class FlexibleAircraftEnv(gym.Env):
         repeat = self.default_action_repeat if action_repeat is None else action_repeat
         if isinstance(repeat, bool) or int(repeat) != repeat or repeat < 1:
             raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
+        if randomize is not None and randomize not in VARIANT_SETS:
+            raise ValueError(f"randomize must be None or one of {sorted(VARIANT_SETS)}, got "
+                             f"{randomize!r}")  # fmt: skip
         if compute_threads is not None:
             limit_compute_threads(compute_threads)
         self.structure, self.aero = structure, aero
@@ -143,14 +181,28 @@ class FlexibleAircraftEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / (self.dt * repeat)))}
         # wake length held at 30 main-wing chords whatever Δt (validation/gust_timestep.py)
         wake = max(10, int(round(30.0 / (30.0 * self.dt))))
-        self.sim: CoupledSimulation = build_simulation(
-            structure, aero=aero, sigma=sigma, pdih=pdih, dt=self.dt, n_modes=n_modes,
-            n_elements_semispan=n_elements_semispan,
-            cache_dir=default_cache_dir() if cache_dir is None else cache_dir,
-            wake_panels=wake,
-        )  # fmt: skip
-        self.trim_outputs = self.sim.reset()
-        self._trim_surface = np.array([self._trim_value(a.control) for a in self.actuators])
+        self.randomize = randomize
+        self.variants = VARIANT_SETS[randomize] if randomize else (NOMINAL,)
+        for v in self.variants:  # checked before any trim
+            if self.sigma * v.stiffness < SOFTEST_TRIMMED_SIGMA:
+                raise ValueError(f"sigma = {self.sigma:g} puts the randomized stiffness "
+                                 f"{self.sigma * v.stiffness:g} below the softest that trims, "
+                                 f"{SOFTEST_TRIMMED_SIGMA:g}")  # fmt: skip
+            if not 0.0 <= self.pdih + v.dihedral <= 0.5:
+                raise ValueError(f"pdih = {self.pdih:g} leaves the randomized dihedral fraction "
+                                 f"{self.pdih + v.dihedral:g} outside [0, 1/2]")  # fmt: skip
+        self._flights: dict[AircraftVariant, tuple[CoupledSimulation, FlightOutputs]] = {}
+        for v in self.variants:  # built (or loaded from the cache) now, not in a reset
+            sim = build_simulation(
+                structure, aero=aero, sigma=self.sigma * v.stiffness,
+                pdih=self.pdih + v.dihedral, dt=self.dt, n_modes=n_modes,
+                n_elements_semispan=n_elements_semispan,
+                cache_dir=default_cache_dir() if cache_dir is None else cache_dir,
+                wake_panels=wake, speed=FLIGHT_SPEED * v.airspeed,
+                payload_mass=PAYLOAD * v.payload,
+            )  # fmt: skip
+            self._flights[v] = (sim, sim.reset())
+        self.use_variant(self.variants[0])
         n = len(self.actuators)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
         self._deflection = self._trim_surface.copy()
@@ -161,6 +213,29 @@ class FlexibleAircraftEnv(gym.Env):
         self._reason: str | None = None
         self._error: str | None = None
         self._was_reset = False
+
+    # ---- the aircraft ---------------------------------------------------------------------------
+    def use_variant(self, variant: AircraftVariant) -> None:
+        """Fly ``variant`` (one of ``self.variants``) from the next reset on: its simulation,
+        trim outputs and trim deflections."""
+        self.variant = variant
+        self.sim, self.trim_outputs = self._flights[variant]
+        self._trim_surface = np.array([self._trim_value(a.control) for a in self.actuators])
+
+    @property
+    def moment_scale(self) -> float:
+        """0.1 M_trim: the scale of the root bending-moment observations (N m)."""
+        return 0.1 * float(np.abs(self.trim_outputs.root_bending).mean())
+
+    def aircraft_parameters(self) -> dict[str, float]:
+        """The flown aircraft's σ, pdih, payload mass (kg) and trimmed airspeed (m/s)."""
+        v = self.variant
+        return {
+            "sigma": self.sigma * v.stiffness,
+            "pdih": self.pdih + v.dihedral,
+            "payload_mass": PAYLOAD * v.payload,
+            "airspeed": FLIGHT_SPEED * v.airspeed,
+        }
 
     # ---- actuators ------------------------------------------------------------------------------
     def _trim_value(self, control: str) -> float:
@@ -227,6 +302,8 @@ class FlexibleAircraftEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = self._check_options(options)  # before anything changes
         super().reset(seed=seed)
+        if len(self.variants) > 1:  # the episode's aircraft, drawn first: a seed fixes all
+            self.use_variant(self.variants[int(self.np_random.integers(len(self.variants)))])
         start = self._sample_start(options)
         self._deflection = self._trim_surface.copy()
         self._previous_action = np.zeros(len(self.actuators))
@@ -343,6 +420,7 @@ class FlexibleAircraftEnv(gym.Env):
             "load_factor": out.load_factor,
             "altitude_change": -float(out.position_g[2]),
             "coupling_converged": out.coupling_converged,
+            **({"aircraft": self.aircraft_parameters()} if self.randomize else {}),
             "deflections": dict(controls, **({"thrust": thrust} if thrust is not None else {})),
         }
 

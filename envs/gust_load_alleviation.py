@@ -125,7 +125,6 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
         super().__init__(**kwargs)
         n = 13 + (len(PREVIEW_DISTANCES) if self.gust_preview else 0)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n,), np.float32)
-        self.moment_scale = 0.1 * float(np.abs(self.trim_outputs.root_bending).mean())
         self._open_loop_cache: dict[tuple, float] = {}
         self.disturbance = None
 
@@ -155,7 +154,8 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
     def _on_reset(self, out: FlightOutputs) -> None:
         self._reference = None
         if self.open_loop_reference:
-            key = (self.structure, self.aero, self.dt, *sorted(self.gust_parameters.items()))
+            key = (self.structure, self.aero, self.dt, self.variant,
+                   *sorted(self.gust_parameters.items()))  # fmt: skip
             if key not in self._open_loop_cache:
                 self._open_loop_cache[key] = self._fly_open_loop()
             self._reference = self._open_loop_cache[key]

@@ -58,6 +58,12 @@ class FlexibleAircraftVectorEnv(VectorEnv):
                 f"for aero={aero!r} use gym.make_vec({env_id!r}, num_envs={num_envs}, "
                 'vectorization_mode="sync") (or "async")'
             )
+        if env_kwargs.get("randomize") is not None:
+            raise ValueError(
+                "the batched vector env flies one aircraft: for randomize= use "
+                f'gym.make_vec({env_id!r}, num_envs={num_envs}, vectorization_mode="sync") '
+                '(or "async")'
+            )
         if env_kwargs.get("render_mode") is not None:
             raise ValueError(
                 'the batched vector env does not render: use vectorization_mode="sync"'

@@ -66,6 +66,7 @@ obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 | `n_modes`, `n_elements_semispan` | 20, 16 | discretization |
 | `cache_dir` | `$FLEXGYM_CACHE` or `~/.cache/flexgym` | trim and modes, written atomically, safe for concurrent workers |
 | `compute_threads` | 1 | numba/BLAS threads of the process (None: leave them) |
+| `randomize` | None | `"train"` / `"test"`: per-episode domain randomization over the aircraft variants below (`info["aircraft"]` names the flown one) |
 | `limits` | `FlightLimits()` | departure limits (bank 60°, pitch ±20° about trim, 50 m altitude loss, 20-40 m/s, tip B/2) |
 
 Every bad argument raises `ValueError` at `gym.make`, before any trim is computed. The first
@@ -73,6 +74,21 @@ Every bad argument raises `ValueError` at `gym.make`, before any trim is compute
 
 **Caveat:** with `structure="rigid"` nothing deforms, so the root bending moments and tip
 deflections stay at their trim values: the load-alleviation tasks need a flexible structure.
+
+## Domain randomization
+
+With `randomize="train"` every reset draws the episode's aircraft from the env's `np_random`
+(before the task's own start, so a seed fixes both) among the training variants; `"test"` draws
+among held-out variants, each of which moves one parameter beyond its training range. Variants
+are relative to the env's `sigma` and `pdih` (nominal: σ = 1.5, pdih = 0.25, 50 kg payload,
+30 m/s):
+
+{variants}
+
+The variants are a finite set, not a continuum, because each one is its own trim, modes and
+(reduced) linear model: about 1-3 minutes to build at the reference mesh on first use, all of
+them at `gym.make`, then loaded from the cache in about a second each. The native vector env
+flies one aircraft and refuses `randomize` (use `vectorization_mode="sync"` or `"async"`).
 
 ## Time step
 
@@ -94,6 +110,19 @@ the default `fork` start method: flexgym selects numba's fork-safe `workqueue` t
 (unless `NUMBA_THREADING_LAYER` is set), and each env limits its process to one compute thread.
 
 """
+
+
+def variant_table() -> str:
+    """The training and held-out aircraft variants at the nominal σ and pdih."""
+    from flexgym.envs.base import HELD_OUT_VARIANTS, TRAINING_VARIANTS
+
+    rows = ["| set | σ | pdih | payload (kg) | airspeed (m/s) |",
+            "|-----|---|------|--------------|----------------|"]  # fmt: skip
+    for name, variants in (("train", TRAINING_VARIANTS), ("test", HELD_OUT_VARIANTS)):
+        for v in variants:
+            rows.append(f"| {name} | {1.5 * v.stiffness:.4g} | {0.25 + v.dihedral:.2f} | "
+                        f"{50 * v.payload:.0f} | {30 * v.airspeed:.1f} |")  # fmt: skip
+    return "\n".join(rows)
 
 
 def main() -> str:
@@ -119,7 +148,8 @@ def main() -> str:
     study = json.loads((ROOT / "validation" / "results" / "gust_timestep.json").read_text())
     rows = [f"| {r['dt']} | {r['peak_root_bending_increment']:.2f} | "
             f"{r['error_vs_extrapolated']:+.2%} |" for r in study["runs"]]  # fmt: skip
-    text = HEADER.format(ids="\n".join(lines), timestep="\n".join(rows)) + "\n".join(sections)
+    text = HEADER.format(ids="\n".join(lines), timestep="\n".join(rows),
+                         variants=variant_table()) + "\n".join(sections)  # fmt: skip
     return text
 
 

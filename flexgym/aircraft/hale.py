@@ -12,6 +12,7 @@ Every number the paper leaves open is set here once, with where it comes from:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -109,11 +110,13 @@ def build_hale_structure(
     pdih: float = 0.25,
     n_elements_semispan: int = 16,
     dihedral_member: str = "flexible",
+    payload_mass: float = PAYLOAD,
 ) -> HaleStructure:
     """Build the HALE structure for stiffness factor σ and dihedral fraction pdih in [0, 1/2].
 
     ``dihedral_member``: ``"flexible"`` (the member has the wing's section) or ``"rigid"``
     (bending and torsion stiffness × RIGID_MEMBER_FACTOR); see DIHEDRAL_MEMBER_READINGS.
+    ``payload_mass``: the point mass at the wing root (kg; the paper's 50 kg by default).
     """
     if dihedral_member not in DIHEDRAL_MEMBER_READINGS:
         raise ValueError(
@@ -123,6 +126,8 @@ def build_hale_structure(
         raise ValueError(f"pdih must lie in [0, 1/2], got {pdih}")
     if sigma <= 0.0:
         raise ValueError(f"sigma must be positive, got {sigma}")
+    if not (math.isfinite(payload_mass) and payload_mass >= 0.0):
+        raise ValueError(f"payload_mass must be finite and >= 0 kg, got {payload_mass!r}")
     sec = wing_section(sigma)
     b = StructureBuilder()
     root = b.add_node([0.0, 0.0, 0.0])
@@ -154,7 +159,7 @@ def build_hale_structure(
             ids += b.add_straight_beam(ids[-1], tip, n_seg[2], dih_sec, chord_dir)[1:]
         wings.append(ids)
     # rigid bodies lumped at the root
-    b.add_lumped_mass(root, PAYLOAD)
+    b.add_lumped_mass(root, float(payload_mass))
     horiz = np.sqrt(FUSELAGE_LENGTH**2 - EMPENNAGE_HEIGHT**2)
     fus_end = np.array([-horiz, 0.0, -EMPENNAGE_HEIGHT])
     zero = np.zeros(3)
@@ -251,13 +256,15 @@ def build_hale(
     n_elements_semispan: int = 16,
     chordwise_panels: int = CHORDWISE_PANELS,
     dihedral_member: str = "flexible",
+    payload_mass: float = PAYLOAD,
 ) -> HaleAircraft:
     """The HALE with its wing, tail and fin lattices (frame A: x forward, y right, z down).
 
     ``dihedral_member``: the reading of the paper's "rigidly-linked dihedral members",
-    ``"flexible"`` (default) or ``"rigid"`` (see :func:`build_hale_structure`).
+    ``"flexible"`` (default) or ``"rigid"`` (see :func:`build_hale_structure`); ``payload_mass``
+    (kg) as there.
     """
-    hs = build_hale_structure(sigma, pdih, n_elements_semispan, dihedral_member)
+    hs = build_hale_structure(sigma, pdih, n_elements_semispan, dihedral_member, payload_mass)
     model = hs.model
     aft = np.array([-1.0, 0.0, 0.0])
     m = chordwise_panels

@@ -17,6 +17,7 @@ from flexgym.aircraft.hale import (
     AIR_DENSITY,
     CHORDWISE_PANELS,
     FLIGHT_SPEED,
+    PAYLOAD,
     HaleAircraft,
     build_hale,
 )
@@ -60,12 +61,14 @@ def build_simulation(
     aero: str = "nonlinear",
     chordwise_panels: int = CHORDWISE_PANELS,
     gravity: float = GRAVITY,
+    payload_mass: float = PAYLOAD,
     **simulation_options,
 ) -> CoupledSimulation:
     """Trimmed HALE simulation (not yet reset: call ``reset()``, optionally with a bank angle).
 
     ``sigma``: the stiffness factor σ; ``pdih``: the dihedral fraction; ``structure`` and
-    ``aero``: the fidelity (:data:`flexgym.fidelity.STRUCTURES`, ``AERODYNAMICS``).
+    ``aero``: the fidelity (:data:`flexgym.fidelity.STRUCTURES`, ``AERODYNAMICS``);
+    ``speed``: the trimmed airspeed (m/s); ``payload_mass``: the root point mass (kg).
     Every argument is checked before any trim is computed. ``simulation_options`` go to
     :class:`CoupledSimulation` (``gust``, ``wake_panels``, ``max_coupling_iterations``, ...).
     """
@@ -80,7 +83,8 @@ def build_simulation(
     dt = check_positive("dt", dt)
     speed, rho = check_positive("speed", speed), check_positive("rho", rho)
     gravity = check_gravity(gravity)
-    aircraft = build_hale(sigma, pdih, n_elements_semispan, chordwise_panels)
+    aircraft = build_hale(sigma, pdih, n_elements_semispan, chordwise_panels,
+                          payload_mass=payload_mass)  # fmt: skip
     return flight_simulation(
         aircraft,
         lambda: _trim(aircraft, sigma, pdih, speed, rho, gravity),
