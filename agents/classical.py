@@ -339,7 +339,7 @@ def tune_bank_tracking_law(
     start=(1.0, 0.5, 1.5, 1.0),
     fidelity: str = "modal-reduced",
     difficulty: str = "medium",
-    max_evaluations: int = 45,
+    max_evaluations: int = 120,
     **env_kwargs,
 ) -> LinearFeedback:
     """The four gains of :func:`bank_tracking_law` that maximize the mean return over

@@ -230,7 +230,7 @@ def test_beam_static_bathe_bolourchi_replays():
 
 # ---- provenance of every results file ----------------------------------------------------------
 RESULT_FOLDERS = ("validation/results", "benchmarks/results", "agents/results",
-                  "agents/results/cells")  # fmt: skip
+                  "agents/results/cells", "envs")  # fmt: skip (envs: the reference scores)
 
 
 def _stamps(path: Path, data: dict) -> set[tuple[str, bool]]:
