@@ -14,11 +14,10 @@ from __future__ import annotations
 
 import argparse
 
-import gymnasium as gym
-import numpy as np
 from flexgym.envs import LATEST
 from flexgym.envs.scores import REFERENCE_FILE
 
+from agents.batch_eval import fly_batch, summary
 from agents.classical import BANK_ID, GLA_ID, ROLL_ID
 from agents.policies import CLASSICAL, classical_policy
 from agents.study import EVAL_SEED, ROOT
@@ -35,28 +34,6 @@ LEVELS = ("easy", "medium", "hard")
 EPISODES = 30
 
 
-def fly_batch(env_id: str, policy, difficulty: str, episodes: int = EPISODES) -> dict:
-    """One episode per sub-env of the native vector env from seeds EVAL_SEED + i (``policy``
-    None: the open loop): the mean and standard deviation of the returns and the success rate."""
-    venv = gym.make_vec(env_id, num_envs=episodes, vectorization_mode="vector_entry_point",
-                        difficulty=difficulty)  # fmt: skip
-    obs, _ = venv.reset(seed=[EVAL_SEED + i for i in range(episodes)])
-    returns = np.zeros(episodes)
-    done = np.zeros(episodes, bool)
-    success = np.zeros(episodes, bool)
-    zero = np.zeros(venv.action_space.shape, np.float32)
-    while not done.all():
-        actions = zero if policy is None else np.stack([policy(o) for o in obs]).astype(np.float32)
-        obs, r, term, trunc, info = venv.step(actions)
-        returns += np.where(done, 0.0, r)
-        ended = (term | trunc) & ~done
-        success[ended] = np.asarray(info["is_success"])[ended]
-        done |= ended
-    venv.close()
-    return {"mean_return": float(returns.mean()), "std_return": float(returns.std()),
-            "success_rate": float(success.mean())}  # fmt: skip
-
-
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--episodes", type=int, default=EPISODES)
@@ -68,9 +45,11 @@ def main(argv: list[str] | None = None) -> None:
         laws = {name: classical_policy(design_task, name) for name in names}
         tasks[env_id] = {}
         for level in LEVELS:
-            row = {"open_loop_run": fly_batch(env_id, None, level, args.episodes)}
-            row["reference_runs"] = {name: fly_batch(env_id, law, level, args.episodes)
-                                     for name, law in laws.items()}  # fmt: skip
+            row = {"open_loop_run": summary(fly_batch(env_id, None, args.episodes,
+                                                      difficulty=level))}  # fmt: skip
+            row["reference_runs"] = {
+                name: summary(fly_batch(env_id, law, args.episodes, difficulty=level))
+                for name, law in laws.items()}  # fmt: skip
             best = max(row["reference_runs"], key=lambda k: row["reference_runs"][k]["mean_return"])
             row.update(
                 open_loop=row["open_loop_run"]["mean_return"],

@@ -428,14 +428,15 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--max-phase", type=_positive, default=0.2,
                    help="time-step cap: ω Δt of the highest followed mode (rad, > 0)")  # fmt: skip
     r = sub.add_parser("rollout", help="fly one episode of a Gymnasium task, record CSV / GIF")
-    r.add_argument("env_id", help="e.g. flexgym/RollRecovery-v0")
+    r.add_argument("env_id", help="e.g. flexgym/RollRecovery-v1")
     r.add_argument("--policy", default="zero", help="zero | random | path to a saved SB3 model")
     r.add_argument("--seed", type=_count(0), default=0, help="episode seed (>= 0)")
     r.add_argument("--structure", default="modal",
                    choices=["nonlinear", "modal", "mean-axes", "rigid"])  # fmt: skip
-    r.add_argument("--aero", default="nonlinear", choices=["nonlinear", "linear", "reduced"],
+    r.add_argument("--aero", default=None, choices=["nonlinear", "linear", "reduced"],
                    help="aerodynamics: the nonlinear UVLM, or Eq. 14's linear / reduced lattice "
-                   "(modal or mean-axes structure; about 100x faster)")  # fmt: skip
+                   "(modal or mean-axes structure; about 100x faster); default: the id's "
+                   "(v1: reduced, v0: nonlinear)")  # fmt: skip
     r.add_argument("--difficulty", default="medium", choices=["easy", "medium", "hard"])
     _semispan_elements(r, 3, "elements per semi-span (>= 3)")
     r.add_argument("--max-steps", type=_count(1), default=None, help="agent steps (>= 1)")
@@ -445,12 +446,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _rollout(args: argparse.Namespace) -> int:
-    from flexgym.envs import ENV_IDS
+    from flexgym.envs import ENV_IDS, ENV_KWARGS
+    from flexgym.envs.base import DEFAULT_AERO
     from flexgym.envs.rollout import rollout
     from flexgym.fidelity import check_fidelity
 
     if args.env_id not in ENV_IDS:
         raise UsageError(f"flexgym rollout: unknown env id {args.env_id!r}; have {list(ENV_IDS)}")
+    if args.aero is None:
+        args.aero = ENV_KWARGS[args.env_id].get("aero", DEFAULT_AERO)
     kw = {"max_episode_steps": args.max_steps} if args.max_steps else {}
     try:
         check_fidelity(args.structure, args.aero)  # e.g. a nonlinear beam on a frozen lattice

@@ -331,3 +331,16 @@ def test_old_elements_option_still_works_with_a_warning():
         args = build_parser().parse_args(["trim", "--elements", "6"])
     assert args.elements == 6
     assert build_parser().parse_args(["trim", "--elements-semispan", "6"]).elements == 6
+
+
+def test_rollout_defaults_to_the_ids_fidelity(tmp_path, capsys, monkeypatch):
+    """Without --aero, v1 flies its fast default (reduced) and v0 the nonlinear UVLM, as
+    gym.make does for each id."""
+    monkeypatch.setenv("FLEXGYM_CACHE", str(tmp_path / "cache"))
+    csv_file = tmp_path / "roll.csv"
+    base = ["--structure", "modal", "--elements-semispan", "4", "--max-steps", "2",
+            "--csv", str(csv_file)]  # fmt: skip
+    assert main(["rollout", "flexgym/BankTracking-v1", *base]) == 0
+    assert "aero reduced" in capsys.readouterr().out
+    assert main(["rollout", "flexgym/RollRecovery-v0", *base]) == 0
+    assert "aero nonlinear" in capsys.readouterr().out
