@@ -27,7 +27,12 @@ TIP_ALLOWABLE = 1.5
 CAPTURE_BANK = 5.0 * DEG  # a command is captured with |φ − φ_c| below this ...
 CAPTURE_HOLD = 2.0  # ... for the last 2 s before the next command change (and the end)
 SCALE_TIME = 10.0  # s, the time-to-next-command observation's scale
-TRACK_SCALE = 45.0 * DEG  # the tracking term's scale in the reward
+#: the tracking term of the reward, 0.6 (1 − exp(−(e/TRACK_SCALE)²)): bounded, so that the load
+#: penalties still count during a large command change, and steep below 10 deg, so that a
+#: 5 deg error (0.13 per step) is worth closing (with a quadratic term of scale 45 deg a
+#: return-maximizing law settled 5-10 deg off the commands and captured none)
+TRACK_SCALE = 10.0 * DEG
+TRACK_WEIGHT = 0.6
 
 
 class BankTrackingEnv(LateralFlightEnv):
@@ -73,9 +78,10 @@ class BankTrackingEnv(LateralFlightEnv):
 
     ## Rewards
     In [0, 1] per step: r = 1 − min(1, c), with
-    c = ((φ − φ_c)/45°)² (the task) + 0.2 (β/5°)² (coordinated) + 0.2 ((θ−θ_trim)/10°)² (keep
-    the flight path) + Σ_wings 4 max(0, |ΔM_root|/(0.3 M_trim) − 1)² (root loads above the
-    allowable) + Σ_tips 4 max(0, |Δz_tip|/1.5 m − 1)² (tip deflection above the allowable)
+    c = 0.6 (1 − exp(−((φ − φ_c)/10°)²)) (the task: bounded, steep below 10°) + 0.2 (β/5°)²
+    (coordinated) + 0.2 ((θ−θ_trim)/10°)² (keep the flight path) + Σ_wings 4 max(0,
+    |ΔM_root|/(0.3 M_trim) − 1)² (root loads above the allowable) + Σ_tips 4 max(0,
+    |Δz_tip|/1.5 m − 1)² (tip deflection above the allowable)
     + 0.05 |a|²/n + 0.05 |a − a_prev|²/n. Non-negative, so ending early never pays.
 
     ## Starting State
@@ -230,7 +236,7 @@ class BankTrackingEnv(LateralFlightEnv):
         tips = np.abs(out.tip_deflection - t.tip_deflection) / TIP_ALLOWABLE
         over = np.maximum(0.0, np.r_[loads, tips] - 1.0)
         cost = (
-            ((out.euler[0] - current) / TRACK_SCALE) ** 2
+            TRACK_WEIGHT * (1.0 - math.exp(-(((out.euler[0] - current) / TRACK_SCALE) ** 2)))
             + 0.2 * (out.sideslip / (5 * DEG)) ** 2
             + 0.2 * ((out.euler[1] - t.euler[1]) / (10 * DEG)) ** 2
             + 4.0 * float(over @ over)

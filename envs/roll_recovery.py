@@ -164,11 +164,12 @@ class RollRecoveryEnv(LateralFlightEnv):
 
     def _info(self, out: FlightOutputs, reason: str | None) -> dict:
         info = super()._info(out, reason)
-        # level for the last SUCCESS_HOLD seconds: no recorded |φ| >= SUCCESS_BANK since then
-        held = (
-            out.time >= SUCCESS_HOLD - 1e-9
-            and self._last_large_bank < out.time - SUCCESS_HOLD - 1e-9
-        )
+        within = self.level.get("recover_within")
+        if within is None:  # v0: level for the last SUCCESS_HOLD seconds
+            held = (out.time >= SUCCESS_HOLD - 1e-9
+                    and self._last_large_bank < out.time - SUCCESS_HOLD - 1e-9)  # fmt: skip
+        else:  # v1: level by ``within`` seconds and held since (no |φ| >= 1 deg after it)
+            held = out.time >= within - 1e-9 and self._last_large_bank < within - 1e-9
         info["is_success"] = bool(held and reason is None)
         if self.turbulence > 0.0:
             info["turbulence_seed"] = self.turbulence_seed

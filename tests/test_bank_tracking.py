@@ -90,7 +90,7 @@ def test_observation_and_reward_recomputed_from_the_flight_outputs(env):
         loads = np.abs(out.root_bending - trim.root_bending) / (LOAD_ALLOWABLE * 10 * m)
         tips = np.abs(out.tip_deflection - trim.tip_deflection) / TIP_ALLOWABLE
         over = np.maximum(0.0, np.r_[loads, tips] - 1.0)
-        cost = (((out.euler[0] - current) / (45 * DEG)) ** 2
+        cost = (0.6 * (1 - math.exp(-(((out.euler[0] - current) / (10 * DEG)) ** 2)))
                 + 0.2 * (out.sideslip / (5 * DEG)) ** 2
                 + 0.2 * ((out.euler[1] - trim.euler[1]) / (10 * DEG)) ** 2
                 + 4.0 * over @ over + 0.05 * a @ a / 3
