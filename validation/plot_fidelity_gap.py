@@ -14,9 +14,13 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "validation" / "results" / "fidelity_gap.json"
 FIGURE = ROOT / "docs" / "figures" / "fidelity_gap.png"
 TABLES = ROOT / "docs" / "fidelity_gap_tables.md"
-#: the headline error of each task (key in a cell's "errors")
-HEADLINE = {"roll": "bank_trajectory", "gust": "peak_root_moment_increment",
-            "turbulence": "rms_root_moment_increment"}  # fmt: skip
+#: the figure's rows: (task, error key in a cell's "errors")
+ROWS = (
+    ("roll", "bank_trajectory"),
+    ("roll", "peak_tip_deflection_increment"),
+    ("gust", "peak_root_moment_increment"),
+    ("turbulence", "rms_root_moment_increment"),
+)
 #: every error reported per task, with its column title
 COLUMNS = {
     "roll": [("bank_trajectory", "bank trajectory"), ("time_to_recover_s", "recovery time (s)"),
@@ -88,12 +92,10 @@ def figure(data: dict, path: Path = FIGURE) -> None:
 
     fids = [f for f in data["fidelities"] if f != data["truth"]]
     sigmas = data["sigmas"]
-    tasks = list(data["map"])
-    fig, axes = plt.subplots(len(tasks), len(sigmas), figsize=(4.2 * len(sigmas), 3.3 * len(tasks)),
+    fig, axes = plt.subplots(len(ROWS), len(sigmas), figsize=(4.2 * len(sigmas), 3.3 * len(ROWS)),
                              squeeze=False, sharey="row")  # fmt: skip
     colors = dict(zip(fids, ("C0", "C1", "C2", "C3", "C4")))
-    for i, task in enumerate(tasks):
-        key = HEADLINE[task]
+    for i, (task, key) in enumerate(ROWS):
         for j, sigma in enumerate(sigmas):
             ax = axes[i][j]
             for loop, style in (("open", "-"), ("closed", "--")):
