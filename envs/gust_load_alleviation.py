@@ -18,8 +18,18 @@ GUSTS = {
     "medium": {"length": (10.0, 80.0), "amplitude": (0.5, 2.0), "both_signs": True, "noise": False},
     "hard": {"length": (10.0, 120.0), "amplitude": (1.0, 3.0), "both_signs": True, "noise": True},
 }
-#: v1: placed by the fidelity-gap map (docs/fidelity_gap.md)
-GUSTS_V1 = GUSTS
+#: v1: over the range the fidelity-gap map covers (docs/fidelity_gap.md): open loop the fast
+#: models follow the truth's peak root moment within 4.5 % at every gust at σ = 1.5, so the
+#: hard level reaches the largest loads (5 m/s: tips 1.8 m up); under feedback and at
+#: stiffer wings (σ ≥ 5) the truth parts from Eq. 14 (the `sigma` argument, `randomize`)
+GUSTS_V1 = {
+    "easy": {"length": (20.0, 80.0), "amplitude": (0.5, 1.5), "both_signs": False,
+             "noise": False},
+    "medium": {"length": (10.0, 120.0), "amplitude": (1.0, 3.0), "both_signs": True,
+               "noise": False},
+    "hard": {"length": (10.0, 200.0), "amplitude": (2.0, 5.0), "both_signs": True,
+             "noise": True},
+}  # fmt: skip
 SCALE_N, SCALE_RATE, SCALE_ANGLE, SCALE_ACC, SCALE_SPEED, SCALE_GUST = (
     0.2, 10 * DEG, 20 * DEG, 5.0, 5.0, 3.0)  # fmt: skip
 #: sensor noise standard deviations in observation units (hard difficulty): load factor, pitch
@@ -76,11 +86,17 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
     The trim, with a gust whose front stands 10 m ahead of the wing root; its length 2H and
     amplitude U_ds (up, or either sign) are uniform in the level's range:
 
-    | difficulty | 2H (m) | U_ds (m/s) | down-gusts | sensor noise |
-    |------------|--------|------------|------------|--------------|
-    | easy | 20-40 | 0.5-1 | no | no |
-    | medium | 10-80 | 0.5-2 | yes | no |
-    | hard | 10-120 | 1-3 | yes | yes |
+    | version | difficulty | 2H (m) | U_ds (m/s) | down-gusts | sensor noise |
+    |---------|------------|--------|------------|------------|--------------|
+    | v1 | easy | 20-80 | 0.5-1.5 | no | no |
+    | v1 | medium | 10-120 | 1-3 | yes | no |
+    | v1 | hard | 10-200 | 2-5 | yes | yes |
+    | v0 | easy | 20-40 | 0.5-1 | no | no |
+    | v0 | medium | 10-80 | 0.5-2 | yes | no |
+    | v0 | hard | 10-120 | 1-3 | yes | yes |
+
+    The episode (6 s) covers the gust's passage up to 2H of about 120 m; longer gusts are still
+    passing at the time limit (pass `max_episode_steps` for longer episodes).
 
     `reset(options={"gust_length": 20, "gust_amplitude": 1.0})` fixes the gust (a non-positive
     length, a non-finite value or another key raises ValueError).
@@ -96,14 +112,17 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
     without the reference).
 
     ## Arguments
-    `gym.make("flexgym/GustLoadAlleviation-v0", structure="modal", aero="nonlinear", sigma=1.5,
+    `gym.make("flexgym/GustLoadAlleviation-v1", structure="modal", aero="reduced", sigma=1.5,
     pdih=0.25, dt=0.025, action_repeat=2, difficulty="medium", gust_preview=False,
-    open_loop_reference=False, render_mode=None, max_episode_steps=120)`; all in docs/envs.md.
+    open_loop_reference=False, randomize=None, render_mode=None, max_episode_steps=120)`; the
+    truth is `structure="nonlinear", aero="nonlinear"`; all in docs/envs.md (v0:
+    `aero="nonlinear"` by default).
     Δt = 0.025 s from the convergence study validation/gust_timestep.py (docs/envs.md); the agent
     acts every 2 simulation steps (20 Hz).
 
     ## Version History
-    * v0: initial release.
+    * v1: the fast fidelity by default (`aero="reduced"`), the levels above; `randomize`.
+    * v0 (deprecated): initial release.
     """
 
     actuators = (

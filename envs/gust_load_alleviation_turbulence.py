@@ -11,41 +11,49 @@ from flexgym.aero.turbulence import VonKarmanTurbulence
 INTENSITY = {"easy": {"intensity": 0.3, "noise": False},
              "medium": {"intensity": 0.6, "noise": False},
              "hard": {"intensity": 1.0, "noise": True}}  # fmt: skip
-#: v1: placed by the fidelity-gap map (docs/fidelity_gap.md)
-INTENSITY_V1 = INTENSITY
+#: v1: the fidelity-gap map (docs/fidelity_gap.md) finds the fast models within 1.3 % of the
+#: truth's RMS root moment open loop up to 3 m/s at σ = 1.5; the v1 levels span moderate to
+#: severe turbulence
+INTENSITY_V1 = {"easy": {"intensity": 0.5, "noise": False},
+                "medium": {"intensity": 1.0, "noise": False},
+                "hard": {"intensity": 2.0, "noise": True}}  # fmt: skip
 
 
 class GustLoadAlleviationTurbulenceEnv(GustLoadAlleviationEnv):
     """
     ## Description
-    As `flexgym/GustLoadAlleviation-v0`, but the air is continuously turbulent: a frozen vertical
+    As `flexgym/GustLoadAlleviation-v1`, but the air is continuously turbulent: a frozen vertical
     von Kármán field (length scale 762 m, intensity σ_w by difficulty) drawn from the env's
     `np_random` at every reset, so a seed fixes the whole field. The task is to reduce the
     wing-root bending-moment excursions (RMS and peaks) while holding the flight path.
 
     ## Action Space, Observation Space, Rewards
-    As `flexgym/GustLoadAlleviation-v0` (the preview option then samples the turbulence ahead).
+    As `flexgym/GustLoadAlleviation-v1` (the preview option then samples the turbulence ahead).
 
     ## Starting State
     The trim; the turbulence record starts 10 m ahead of the wing root with a 30 m cosine ramp.
 
-    | difficulty | σ_w (m/s) | sensor noise |
-    |------------|-----------|--------------|
-    | easy | 0.3 | no |
-    | medium | 0.6 | no |
-    | hard | 1.0 | yes |
+    | version | difficulty | σ_w (m/s) | sensor noise |
+    |---------|------------|-----------|--------------|
+    | v1 | easy | 0.5 | no |
+    | v1 | medium | 1.0 | no |
+    | v1 | hard | 2.0 | yes |
+    | v0 | easy | 0.3 | no |
+    | v0 | medium | 0.6 | no |
+    | v0 | hard | 1.0 | yes |
 
     `reset(options={"turbulence_intensity": 0.5})` fixes σ_w (another key raises ValueError).
 
     ## Episode End
-    As `flexgym/GustLoadAlleviation-v0`; truncated at 10 s (200 agent steps). `info` adds
+    As `flexgym/GustLoadAlleviation-v1`; truncated at 10 s (200 agent steps). `info` adds
     `rms_root_bending_increment` (N m, both wings, the episode so far).
 
     ## Arguments
-    As `flexgym/GustLoadAlleviation-v0`, `max_episode_steps=200`.
+    As `flexgym/GustLoadAlleviation-v1`, `max_episode_steps=200`.
 
     ## Version History
-    * v0: initial release.
+    * v1: the fast fidelity by default (`aero="reduced"`), the levels above; `randomize`.
+    * v0 (deprecated): initial release.
     """
 
     default_episode_seconds = 10.0

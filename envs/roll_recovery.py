@@ -24,8 +24,17 @@ STARTS = {
     "medium": {"bank": (10.0, 20.0), "sideslip": 2.0, "rates": 1.0, "noise": False},
     "hard": {"bank": (20.0, 40.0), "sideslip": 5.0, "rates": 3.0, "noise": True},
 }
-#: v1: placed by the fidelity-gap map (docs/fidelity_gap.md)
-STARTS_V1 = STARTS
+#: v1: placed by the fidelity-gap map (docs/fidelity_gap.md): the Eq. 14 models' tip-deflection
+#: error passes 10 % from 20 deg of bank at σ = 1.5 and their recovery time runs 0.5-1.2 s late
+#: from 40 deg; success needs the wings level within 10 s (the open loop's roll-back takes 20)
+STARTS_V1 = {
+    "easy": {"bank": (10.0, 20.0), "sideslip": 2.0, "rates": 1.0, "noise": False,
+             "recover_within": 10.0},
+    "medium": {"bank": (20.0, 40.0), "sideslip": 3.0, "rates": 3.0, "noise": False,
+               "recover_within": 10.0},
+    "hard": {"bank": (40.0, 55.0), "sideslip": 5.0, "rates": 5.0, "noise": True,
+             "recover_within": 10.0},
+}  # fmt: skip
 SUCCESS_BANK = 1.0 * DEG  # |φ| below this ...
 SUCCESS_HOLD = 2.0  # ... for the last 2 s
 
@@ -78,13 +87,18 @@ class RollRecoveryEnv(LateralFlightEnv):
 
     ## Starting State
     The trim, banked by |φ0| drawn uniformly from the level's range with a random sign, with
-    sideslip and body rates uniform in ± the level's bounds:
+    sideslip and body rates uniform in ± the level's bounds. v1 levels (placed where the
+    fidelity-gap map, docs/fidelity_gap.md, finds the fast models' tip-deflection and
+    recovery-time errors material) and the v0 ones:
 
-    | difficulty | bank (deg) | sideslip (deg) | rates (deg/s) | sensor noise |
-    |------------|-----------|----------------|---------------|--------------|
-    | easy | 5-10 | 0 | 0 | no |
-    | medium | 10-20 | ±2 | ±1 | no |
-    | hard | 20-40 | ±5 | ±3 | yes |
+    | version | difficulty | bank (deg) | sideslip (deg) | rates (deg/s) | sensor noise | success |
+    |---------|------------|-----------|----------------|---------------|--------------|---------|
+    | v1 | easy | 10-20 | ±2 | ±1 | no | level by 10 s |
+    | v1 | medium | 20-40 | ±3 | ±3 | no | level by 10 s |
+    | v1 | hard | 40-55 | ±5 | ±5 | yes | level by 10 s |
+    | v0 | easy | 5-10 | 0 | 0 | no | level for the last 2 s |
+    | v0 | medium | 10-20 | ±2 | ±1 | no | level for the last 2 s |
+    | v0 | hard | 20-40 | ±5 | ±3 | yes | level for the last 2 s |
 
     With `turbulence=σ` (m/s, default 0: still air) the air also carries frozen vertical and
     lateral von Kármán turbulence of RMS intensity σ (L = 762 m, from 10 m ahead of the wing root
@@ -97,18 +111,22 @@ class RollRecoveryEnv(LateralFlightEnv):
     Terminated (`info["termination"]`): `bank_limit` (|φ| > 60 deg), `pitch_limit` (|θ − θ_trim|
     > 20 deg), `altitude_loss` (> 50 m), `airspeed` (outside 20-40 m/s), `structural_limit` (a tip
     more than B/2 from its undeformed position), `solver_failure` (message in `info["error"]`).
-    Truncated at the time limit (default 30 s = 600 steps). `info["is_success"]`: |φ| < 1 deg
-    throughout the last 2 s.
+    Truncated at the time limit (default 30 s = 600 steps). `info["is_success"]` (no departure
+    and): v1, |φ| < 1 deg from 10 s on (the open loop's own roll-back takes about 20 s); v0,
+    |φ| < 1 deg throughout the last 2 s.
 
     ## Arguments
-    `gym.make("flexgym/RollRecovery-v0", structure="modal", aero="nonlinear", sigma=1.5,
+    `gym.make("flexgym/RollRecovery-v1", structure="modal", aero="reduced", sigma=1.5,
     pdih=0.25, dt=0.05, action_repeat=1, difficulty="medium", thrust_control=False,
-    turbulence=0.0, gust_preview=False, render_mode=None, max_episode_steps=600)`; see
-    docs/envs.md for all of them.
+    turbulence=0.0, gust_preview=False, randomize=None, render_mode=None,
+    max_episode_steps=600)`; the truth is `structure="nonlinear", aero="nonlinear"`; see
+    docs/envs.md for all of them (v0: `aero="nonlinear"` by default).
 
     ## Version History
-    * v0: initial release; `turbulence` and `gust_preview` added later (defaults: the same
-      episodes and observations).
+    * v1: the fast fidelity by default (`aero="reduced"`), the levels above, success = level by
+      10 s; `randomize` (domain randomization).
+    * v0 (deprecated): initial release; `turbulence` and `gust_preview` added later (defaults:
+      the same episodes and observations).
     """
 
     reset_options = ("roll_deg", "sideslip_deg", "rates_deg")
