@@ -26,7 +26,10 @@ fanned out over Dask (``agents.scale_out``), one worker process per core.
 Writes validation/results/fidelity_gap.json; ``validation/plot_fidelity_gap.py`` draws
 docs/figures/fidelity_gap.png and docs/fidelity_gap.md quotes it. Run:
 ``python validation/fidelity_gap.py --workers 2`` (about 40 minutes on 2 cores);
-``--quick`` flies one point per task at the fast fidelities only (the tests' replay).
+``--quick`` flies one point per task at the fast fidelities only (a smoke run).
+``--tasks bank`` maps the maneuver task (bank-to-bank schedules of 10, 20, 30 deg under the
+shipped bank-tracking law; closed loop only; its tracking RMS is the headline metric) into
+validation/results/fidelity_gap_bank.json.
 """
 
 from __future__ import annotations
@@ -62,13 +65,33 @@ GUSTS = tuple((h, u) for h in (10.0, 50.0, 200.0) for u in (0.5, 2.0, 5.0))
 TURBULENCE = (0.5, 1.5, 3.0)
 TURBULENCE_SEED = 0
 #: the closed-loop laws (shipped designs of the v0 tasks: their observations are the v1 ones)
+#: bank-tracking schedules: |φ_1| (deg) commanded at 1 s, reversed at 11 s, level at 21 s
+BANK_COMMANDS = (10.0, 20.0, 30.0)
+#: the tasks of the first map (fidelity_gap.json) and of the maneuver task's (..._bank.json)
+TASKS = ("roll", "gust", "turbulence")
 LAWS = {"roll": ("flexgym-RollRecovery-v0", "lqr"),
+        "bank": ("flexgym-BankTracking-v1", "tuned-feedback"),
         "gust": ("flexgym-GustLoadAlleviation-v0", "root-moment"),
         "turbulence": ("flexgym-GustLoadAlleviation-v0", "root-moment")}  # fmt: skip
 
 
+def loops(task: str) -> tuple[str, ...]:
+    """The loops a task is flown in (the maneuver task has no open-loop meaning: closed only)."""
+    return ("closed",) if task == "bank" else LOOPS
+
+
+def output_file(tasks) -> Path:
+    """fidelity_gap.json for the first map's tasks, fidelity_gap_<tasks>.json otherwise."""
+    return OUT if tuple(tasks) == TASKS else OUT.with_name(f"fidelity_gap_{'_'.join(tasks)}.json")
+
+
 def points(task: str, quick: bool = False) -> list[dict]:
     """The disturbance points of a task (reset options and run length)."""
+    if task == "bank":
+        banks = BANK_COMMANDS[1:2] if quick else BANK_COMMANDS
+        times = (0.5, 2.0, 3.0) if quick else (1.0, 11.0, 21.0)
+        return [{"options": {"commands": list(zip(times, (b, -b, 0.0)))},
+                 "seconds": 4.0 if quick else 30.0} for b in banks]  # fmt: skip
     if task == "roll":
         starts = ROLL_STARTS[1:2] if quick else ROLL_STARTS
         return [{"options": {"roll_deg": b, "sideslip_deg": 0.0, "rates_deg": (p, 0.0, 0.0)},
@@ -85,6 +108,7 @@ def points(task: str, quick: bool = False) -> list[dict]:
 
 
 def _env(task: str, fidelity: str, sigma: float):
+    from flexgym.envs.bank_tracking import BankTrackingEnv
     from flexgym.envs.base import FlightLimits
     from flexgym.envs.gust_load_alleviation import GustLoadAlleviationEnv
     from flexgym.envs.gust_load_alleviation_turbulence import GustLoadAlleviationTurbulenceEnv
@@ -92,7 +116,7 @@ def _env(task: str, fidelity: str, sigma: float):
 
     from agents.fidelities import fidelity_kwargs
 
-    cls = {"roll": RollRecoveryEnv, "gust": GustLoadAlleviationEnv,
+    cls = {"roll": RollRecoveryEnv, "gust": GustLoadAlleviationEnv, "bank": BankTrackingEnv,
            "turbulence": GustLoadAlleviationTurbulenceEnv}[task]  # fmt: skip
     # wide limits: a run ends only when its solver fails
     wide = FlightLimits(bank=math.radians(89.0), pitch=math.radians(60.0), altitude_loss=1e4,
@@ -125,7 +149,8 @@ def fly(task: str, fidelity: str, sigma: float, loop: str, point: dict) -> dict:
     def record(info: dict) -> None:
         rows.append([info["time"], info["roll_deg"],
                      *(info["tip_deflection"] - trim.tip_deflection),
-                     *(info["root_bending"] - trim.root_bending)])  # fmt: skip
+                     *(info["root_bending"] - trim.root_bending),
+                     info.get("bank_command_deg", 0.0)])  # fmt: skip
 
     record(info)
     steps = int(round(point["seconds"] / (env.dt * env.action_repeat)))
@@ -158,6 +183,8 @@ def metrics(task: str, run: dict) -> dict:
             else None
         )
         out["final_bank_deg"] = float(phi[-1])
+    if task == "bank":
+        out["tracking_rms_deg"] = float(np.sqrt(np.mean((phi - h[:, 6]) ** 2)))
     return out
 
 
@@ -176,13 +203,17 @@ def errors(task: str, fast: dict, truth: dict) -> dict:
         ta, tb = fast["metrics"]["time_to_recover"], truth["metrics"]["time_to_recover"]
         out["time_to_recover_s"] = (abs(ta - tb) if ta is not None and tb is not None else
                                     (0.0 if ta is None and tb is None else math.inf))  # fmt: skip
+    if task == "bank":
+        ref = truth["metrics"]["tracking_rms_deg"]
+        out["tracking_rms_deg"] = abs(fast["metrics"]["tracking_rms_deg"] - ref) / ref
     return out
 
 
 def material(task: str, err: dict) -> bool:
     """Whether any task metric's error is material (``MATERIAL``, ``MATERIAL_RECOVERY_S``)."""
-    keys = (["bank_trajectory", "time_to_recover_s"] if task == "roll" else
-            ["peak_root_moment_increment", "rms_root_moment_increment"])  # fmt: skip
+    keys = {"roll": ["bank_trajectory", "time_to_recover_s"],
+            "bank": ["tracking_rms_deg", "peak_root_moment_increment"]}.get(
+        task, ["peak_root_moment_increment", "rms_root_moment_increment"])  # fmt: skip
     keys.append("peak_tip_deflection_increment")
     for k in keys:
         limit = MATERIAL_RECOVERY_S if k == "time_to_recover_s" else MATERIAL
@@ -196,7 +227,7 @@ def plan(tasks, sigmas, fidelities, quick: bool) -> list[tuple]:
     runs = []
     for task in tasks:
         for sigma in sigmas:
-            for loop in LOOPS:
+            for loop in loops(task):
                 for i, point in enumerate(points(task, quick)):
                     for fid in fidelities:
                         runs.append((task, fid, sigma, loop, i, point))
@@ -210,7 +241,7 @@ def assemble(tasks, sigmas, fidelities, runs, results, quick: bool) -> dict:
     for task in tasks:
         cells = []
         for sigma in sigmas:
-            for loop in LOOPS:
+            for loop in loops(task):
                 for i, point in enumerate(points(task, quick)):
                     cell = {"sigma": sigma, "loop": loop, **point["options"],
                             "seconds": point["seconds"], "fidelities": {}}  # fmt: skip
@@ -241,17 +272,23 @@ def main(argv: list[str] | None = None) -> None:
                     help="one point per task, fast fidelities, sigma 1.5 (prints, writes nothing"
                          " unless --out)")  # fmt: skip
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--tasks", nargs="+", default=list(TASKS),
+                    choices=["roll", "gust", "turbulence", "bank"],
+                    help="tasks to map (default: the first map's; 'bank' writes "
+                    "fidelity_gap_bank.json)")  # fmt: skip
     provenance.add_dirty_option(ap)
     args = ap.parse_args(argv)
     prov = provenance.start(ROOT, args.allow_dirty)
     from agents.scale_out import cluster, map_tasks
 
-    tasks = ("roll", "gust", "turbulence")
+    tasks = tuple(args.tasks)
     sigmas = SIGMAS[:1] if args.quick else SIGMAS
     fidelities = (FAST if args.quick else FIDELITIES) + (() if args.quick else (TRUTH,))
     runs = plan(tasks, sigmas, fidelities, args.quick)
     with cluster(args.scheduler, args.workers) as client:
-        configs = sorted({(r[0] if r[0] == "roll" else "gust", r[1], r[2]) for r in runs})
+        # the roll and bank tasks share Δt (one cached model), the gust tasks another
+        configs = sorted({(r[0] if r[0] in ("roll", "bank") else "gust", r[1], r[2])
+                          for r in runs})  # fmt: skip
         map_tasks(client, warm, [(c, {}) for c in configs], desc="models")
         # the expensive (nonlinear UVLM) runs first, so the cheap ones fill the tail
         order = sorted(range(len(runs)), key=lambda k: runs[k][1] not in (TRUTH, "modal-nonlinear"))
@@ -264,7 +301,7 @@ def main(argv: list[str] | None = None) -> None:
             "material": {"relative": MATERIAL, "recovery_s": MATERIAL_RECOVERY_S},
             "laws": {k: "/".join(v) for k, v in LAWS.items()},
             "map": assemble(tasks, sigmas, fidelities, runs, results, args.quick)}  # fmt: skip
-    out = args.out or (None if args.quick else OUT)
+    out = args.out or (None if args.quick else output_file(tasks))
     if out is not None:
         out.parent.mkdir(exist_ok=True)
         prov.write_json(out, data)
