@@ -22,21 +22,25 @@ import fidelity_gap as gap  # noqa: E402
 import plot_fidelity_gap as plot  # noqa: E402
 
 DATA = json.loads(gap.OUT.read_text())
+BANK = json.loads(plot.BANK_RESULTS.read_text()) if plot.BANK_RESULTS.exists() else None
 
 
 def test_every_planned_run_is_in_the_map():
     fids = list(gap.FIDELITIES) + [gap.TRUTH]
     assert DATA["fidelities"] == fids and DATA["sigmas"] == list(gap.SIGMAS)
-    for task in ("roll", "gust", "turbulence"):
-        cells = DATA["map"][task]
-        assert len(cells) == len(gap.SIGMAS) * len(gap.LOOPS) * len(gap.points(task))
-        for cell in cells:
-            assert set(cell["fidelities"]) == set(fids)
+    maps = [(DATA, gap.TASKS)] + ([(BANK, ("bank",))] if BANK else [])
+    for data, tasks in maps:
+        assert set(data["map"]) == set(tasks)
+        for task in tasks:
+            cells = data["map"][task]
+            assert len(cells) == len(gap.SIGMAS) * len(gap.loops(task)) * len(gap.points(task))
+            for cell in cells:
+                assert set(cell["fidelities"]) == set(fids)
 
 
 def test_errors_follow_from_the_stored_metrics():
     checked = 0
-    for task, cells in DATA["map"].items():
+    for task, cells in plot.load()["map"].items():
         for cell in cells:
             truth = cell["fidelities"][gap.TRUTH]
             if truth["error"] is not None:
@@ -55,7 +59,7 @@ def test_errors_follow_from_the_stored_metrics():
 
 
 def test_the_docs_tables_are_current():
-    assert plot.TABLES.read_text() == plot.tables(DATA), (
+    assert plot.TABLES.read_text() == plot.tables(plot.load()), (
         "docs/fidelity_gap_tables.md is stale: run python validation/plot_fidelity_gap.py"
     )
 
