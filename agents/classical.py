@@ -314,37 +314,39 @@ def _simplex(start) -> np.ndarray:
 
 
 BANK_ID = "flexgym/BankTracking-v1"
-#: observations read by the bank-tracking law: tracking error φ_c − φ, roll rate p, ΔV
-BANK_OBS = (16, 2, 7)
+#: observations read by the bank-tracking law: tracking error φ_c − φ, roll rate p, ΔV, Δθ
+BANK_OBS = (16, 2, 7, 1)
 #: its gains, in order: aileron on the error, roll damping (aileron and rudder), rudder on the
-#: error, elevator on the airspeed change
-BANK_GAINS = ("k_aileron", "k_p", "k_rudder", "k_speed")
+#: error, elevator on the airspeed change and on the pitch attitude change
+BANK_GAINS = ("k_aileron", "k_p", "k_rudder", "k_speed", "k_theta")
 #: the search's training seeds (the evaluation uses agents.study.EVAL_SEED + i)
 BANK_TRAINING_SEEDS = (0, 1, 2)
 
 
 def bank_tracking_law(gains, info: dict | None = None) -> LinearFeedback:
-    """aileron = k_a e − k_p p, rudder = −k_r e + k_p p, elevator = −k_V ΔV (observation units,
-    e = φ_c − φ). The rudder leads because it rolls this aircraft: with the aileron alone the
-    very flexible HALE holds about 2 deg of bank (the dihedral's roll-back), while a yaw into
-    the turn rolls it through the dihedral effect (rudder > 0 yaws nose left, rolls left); the
-    elevator holds the airspeed, which a banked glide would raise past the envelope."""
-    k_a, k_p, k_r, k_v = (float(g) for g in gains)
-    k = [[-k_a, k_p, 0.0], [k_r, -k_p, 0.0], [0.0, 0.0, k_v]]
-    return LinearFeedback(k, list(BANK_OBS), [0, 1, 2],
-                          info=info or dict(zip(BANK_GAINS, (k_a, k_p, k_r, k_v))))  # fmt: skip
+    """aileron = k_a e − k_p p, rudder = −k_r e + k_p p, elevator = −k_V ΔV + k_θ Δθ
+    (observation units, e = φ_c − φ). The rudder leads because it rolls this aircraft: with
+    the aileron alone the very flexible HALE holds about 2 deg of bank (the dihedral's
+    roll-back), while a yaw into the turn rolls it through the dihedral effect (rudder > 0 yaws
+    nose left, rolls left); the elevator holds the airspeed, which a banked glide would raise
+    past the envelope, and the pitch attitude (without it the hard level's reversals ended at
+    the pitch limit)."""
+    k_a, k_p, k_r, k_v, k_t = (float(g) for g in gains)
+    k = [[-k_a, k_p, 0.0, 0.0], [k_r, -k_p, 0.0, 0.0], [0.0, 0.0, k_v, -k_t]]
+    gains_info = dict(zip(BANK_GAINS, (k_a, k_p, k_r, k_v, k_t)))
+    return LinearFeedback(k, list(BANK_OBS), [0, 1, 2], info=info or gains_info)
 
 
 def tune_bank_tracking_law(
-    start=(1.0, 0.5, 1.5, 1.0),
+    start=(1.0, 0.5, 1.5, 1.0, 1.0),
     fidelity: str = "modal-reduced",
     difficulty: str = "medium",
     max_evaluations: int = 120,
     **env_kwargs,
 ) -> LinearFeedback:
-    """The four gains of :func:`bank_tracking_law` that maximize the mean return over
+    """The five gains of :func:`bank_tracking_law` that maximize the mean return over
     ``BANK_TRAINING_SEEDS`` (drawn command schedules of the level), by Nelder-Mead (scipy) from
-    ``start`` with a first step of 1 (0.5 on k_p) along each gain."""
+    ``start`` with a first step of 1 (0.5 on k_p) along each gain; one design per level."""
     from scipy.optimize import minimize
 
     env = gym.make(BANK_ID, **fidelity_kwargs(fidelity), difficulty=difficulty, **env_kwargs)
@@ -367,7 +369,7 @@ def tune_bank_tracking_law(
         return -float(np.mean(returns))
 
     x0 = np.asarray(start, float)
-    simplex = np.vstack([x0, x0 + np.diag([1.0, 0.5, 1.0, 1.0])])
+    simplex = np.vstack([x0, x0 + np.diag([1.0, 0.5, 1.0, 1.0, 1.0])])
     result = minimize(score, x0, method="Nelder-Mead",
                       options={"maxfev": max_evaluations, "initial_simplex": simplex})  # fmt: skip
     env.close()

@@ -34,7 +34,8 @@ CLASSICAL: dict[str, dict[str, Callable[[], LinearFeedback]]] = {
         "root-moment": lambda: design_root_moment_gain(**STUDY_KWARGS[GLA_ID]),
         "tuned-feedback": lambda: tune_output_feedback(**STUDY_KWARGS[GLA_ID]),
     },
-    BANK_ID: {"tuned-feedback": tune_bank_tracking_law},
+    BANK_ID: {"tuned-feedback": tune_bank_tracking_law,
+              "tuned-feedback-hard": lambda: tune_bank_tracking_law(difficulty="hard")},
 }
 
 
