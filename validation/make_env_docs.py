@@ -90,6 +90,22 @@ The variants are a finite set, not a continuum, because each one is its own trim
 them at `gym.make`, then loaded from the cache in about a second each. The native vector env
 flies one aircraft and refuses `randomize` (use `vectorization_mode="sync"` or `"async"`).
 
+## Normalized scores (v1)
+
+`flexgym.envs.scores.normalized_score(env_id, difficulty, episode_return)` maps an episode
+return to (R − R_open) / (R_best − R_open): 0 is the open loop (surfaces at trim), 1 the best
+reference controller of `agents/` on that level. The reference returns are means over the 30
+evaluation episodes (seeds {seeds}) at the v1 default fidelity, flown by
+`python -m agents.reference_scores` through the native vector env and shipped as
+`flexgym/envs/reference_scores.json` (commit {commit}). Success rates in brackets (the gust
+tasks' success needs `open_loop_reference=True`, which these runs do not fly: –).
+
+{scores}
+
+These references are the simple laws that exist today (the roll LQR, the root-moment and tuned
+six-gain gust laws, the tuned five-gain bank-tracking law, each designed on training seeds);
+stronger ones (LQG, MPC with preview, bounds) will move the 1.
+
 ## Time step
 
 `validation/gust_timestep.py` flies a 20 m, 1 m/s 1-cos gust at four steps with the wake length
@@ -112,6 +128,26 @@ the default `fork` start method: flexgym selects numba's fork-safe `workqueue` t
 """
 
 
+def score_table() -> tuple[str, str, str]:
+    """The reference returns per v1 task and level (markdown), their seeds and commit."""
+    data = json.loads((ROOT / "envs" / "reference_scores.json").read_text())
+    rows = ["| id | difficulty | open loop | references (mean return [success]) | best (score 1) |",
+            "|----|------------|-----------|--------------------------------------|----------------|"]  # fmt: skip
+
+    def cell(run: dict, gust: bool) -> str:
+        rate = "–" if gust else f"{100 * run['success_rate']:.0f} %"
+        return f"{run['mean_return']:.1f} [{rate}]"
+
+    for env_id, levels in data["tasks"].items():
+        gust = "GustLoadAlleviation" in env_id
+        for level, row in levels.items():
+            refs = ", ".join(f"{name} {cell(run, gust)}"
+                             for name, run in row["reference_runs"].items())  # fmt: skip
+            rows.append(f"| `{env_id}` | {level} | {cell(row['open_loop_run'], gust)} | {refs} | "
+                        f"{row['best_name']} |")  # fmt: skip
+    return "\n".join(rows), data["seeds"], data["git_commit"][:7]
+
+
 def variant_table() -> str:
     """The training and held-out aircraft variants at the nominal σ and pdih."""
     from flexgym.envs.base import HELD_OUT_VARIANTS, TRAINING_VARIANTS
@@ -126,9 +162,7 @@ def variant_table() -> str:
 
 
 def main() -> str:
-    from flexgym.envs import ENV_IDS
-
-    from flexgym.envs import ENV_KWARGS, LATEST
+    from flexgym.envs import ENV_IDS, ENV_KWARGS, LATEST
     from flexgym.envs.base import DEFAULT_AERO
 
     lines, sections = [], []
@@ -148,8 +182,10 @@ def main() -> str:
     study = json.loads((ROOT / "validation" / "results" / "gust_timestep.json").read_text())
     rows = [f"| {r['dt']} | {r['peak_root_bending_increment']:.2f} | "
             f"{r['error_vs_extrapolated']:+.2%} |" for r in study["runs"]]  # fmt: skip
+    scores, seeds, commit = score_table()
     text = HEADER.format(ids="\n".join(lines), timestep="\n".join(rows),
-                         variants=variant_table()) + "\n".join(sections)  # fmt: skip
+                         variants=variant_table(), scores=scores, seeds=seeds,
+                         commit=commit) + "\n".join(sections)  # fmt: skip
     return text
 
 
