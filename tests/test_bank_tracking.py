@@ -121,6 +121,12 @@ def test_success_needs_every_command_captured_and_the_loads_within_the_allowable
         for _ in range(60):
             *_, info = env.step(np.zeros(3, np.float32))
         assert info["is_success"] and info["peak_load_ratio"] < 1.0
+        # the start is not a command: a change at 1 s (before 2 s of level flight could count
+        # as a capture) to the same level bank is still a success
+        env.reset(seed=0, options={"commands": [(0.0, 0.0), (1.0, 0.0)]})
+        for _ in range(60):
+            *_, info = env.step(np.zeros(3, np.float32))
+        assert info["is_success"]
         # a 20 deg command that trim never reaches
         env.reset(seed=0, options={"commands": [(0.0, 0.0), (0.5, 20.0)]})
         for _ in range(60):
