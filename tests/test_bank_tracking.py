@@ -172,3 +172,19 @@ def test_root_load_beyond_the_ultimate_terminates(env):
 def test_bad_command_schedules_are_refused_by_name(env, commands, match):
     with pytest.raises(ValueError, match=match):
         env.reset(options={"commands": commands})
+
+
+def test_loads_and_tips_above_the_allowable_are_penalized(env):
+    """At trim the reward is 1; a root moment 10 % over the allowable on both wings costs
+    4 (0.1² + 0.1²) = 0.08, a tip 20 % over it 4 · 0.2² = 0.16 (the documented formula)."""
+    u = env.unwrapped
+    env.reset(seed=0, options={"commands": [(0.0, 0.0)]})
+    trim, zero = u.trim_outputs, np.zeros(3)
+    m_trim = np.abs(trim.root_bending).mean()
+    assert u._reward(trim, zero, zero) == pytest.approx(1.0, abs=1e-12)
+    loaded = dataclasses.replace(trim, root_bending=trim.root_bending
+                                 + 1.1 * LOAD_ALLOWABLE * m_trim)  # fmt: skip
+    assert u._reward(loaded, zero, zero) == pytest.approx(1.0 - 0.08, abs=1e-9)
+    bent = dataclasses.replace(trim, tip_deflection=trim.tip_deflection
+                               + np.array([1.2 * TIP_ALLOWABLE, 0.0]))  # fmt: skip
+    assert u._reward(bent, zero, zero) == pytest.approx(1.0 - 0.16, abs=1e-9)
