@@ -379,3 +379,42 @@ def tune_bank_tracking_law(
             "difficulty": difficulty, "evaluations": len(history), "fidelity": fidelity,
             "optimizer_message": str(result.message), "start": list(start)}  # fmt: skip
     return bank_tracking_law(best["gains"], info=info)
+
+
+#: the three-gain roll law's observations: φ, p (and the gains' names)
+ROLL_GAINS = ("k_aileron", "k_p", "k_rudder")
+#: its search grid per gain (observation units per unit deflection)
+ROLL_GRID = ((0.0, 1.0, 2.0, 4.0, 8.0, 16.0), (0.0, 0.5, 1.0, 2.0, 4.0),
+             (0.0, 1.0, 2.0, 4.0, 8.0, 16.0))  # fmt: skip
+
+
+def roll_feedback(gains, info: dict | None = None) -> LinearFeedback:
+    """The simplest roll law: aileron = −k_a φ − k_p p, rudder = k_r φ (observation units; the
+    rudder rolls this aircraft through its dihedral: rudder > 0 rolls it left)."""
+    k_a, k_p, k_r = (float(g) for g in gains)
+    k = [[k_a, k_p], [-k_r, 0.0]]
+    return LinearFeedback(k, [0, 2], [0, 1], info=info or dict(zip(ROLL_GAINS, (k_a, k_p, k_r))))
+
+
+def tune_roll_feedback(difficulty: str = "hard", env_id: str = "flexgym/RollRecovery-v1",
+                       grid=ROLL_GRID) -> LinearFeedback:  # fmt: skip
+    """The gains of :func:`roll_feedback` with the largest mean return over the training seeds
+    (BANK_TRAINING_SEEDS) of the level, by an exhaustive search of ``grid`` (180 laws) at the
+    fast fidelity through the native vector env (the level's starts; v1 by default)."""
+    import itertools
+
+    from agents.batch_eval import fly_batch
+
+    seeds = BANK_TRAINING_SEEDS
+    table = []
+    for gains in itertools.product(*grid):
+        runs = fly_batch(env_id, roll_feedback(gains), len(seeds), first_seed=seeds[0],
+                         difficulty=difficulty)  # fmt: skip
+        table.append({"gains": list(gains), "mean_return": float(runs["return"].mean()),
+                      "successes": int(runs["success"].sum())})  # fmt: skip
+    best = max(table, key=lambda t: t["mean_return"])
+    info = {**dict(zip(ROLL_GAINS, best["gains"])), "mean_return": best["mean_return"],
+            "successes": best["successes"], "training_seeds": list(seeds),
+            "difficulty": difficulty, "env_id": env_id, "grid": [list(g) for g in grid],
+            "fidelity": "modal-reduced (the v1 default)"}  # fmt: skip
+    return roll_feedback(best["gains"], info=info)

@@ -19,6 +19,7 @@ from agents.classical import (
     design_root_moment_gain,
     tune_bank_tracking_law,
     tune_output_feedback,
+    tune_roll_feedback,
 )
 from agents.fidelities import env_folder
 
@@ -38,6 +39,11 @@ CLASSICAL: dict[str, dict[str, Callable[[], LinearFeedback]]] = {
               "tuned-feedback-hard": lambda: tune_bank_tracking_law(difficulty="hard")},
 }
 
+#: designs made for the v1 tasks only (kept out of the v0 evaluation grid of CLASSICAL)
+V1_CLASSICAL: dict[str, dict[str, Callable[[], LinearFeedback]]] = {
+    ROLL_ID: {"three-gain": tune_roll_feedback},
+}
+
 
 def open_loop(action_dim: int = 3) -> Policy:
     """Controls held at trim (zero action)."""
@@ -50,7 +56,7 @@ def classical_policy(
     """A classical design of the task (``name``; default: its first, the LQR or the root-moment
     law), read from ``trained/<env>/classical/<name>.json`` or designed on the fast fidelity
     (and written there) when absent or ``redesign``."""
-    designs = CLASSICAL[env_id]
+    designs = {**CLASSICAL[env_id], **V1_CLASSICAL.get(env_id, {})}
     name = name or next(iter(designs))
     if name not in designs:
         raise ValueError(f"no classical design {name!r} for {env_id}; known: {sorted(designs)}")

@@ -1,7 +1,8 @@
 """The reference returns behind the v1 tasks' normalized scores (flexgym.envs.scores).
 
 For every v1 task and level this flies the open loop and each reference controller of agents/
-(the classical designs of :data:`agents.policies.CLASSICAL`) on the evaluation seeds
+(the classical designs of :data:`agents.policies.CLASSICAL` and ``V1_CLASSICAL``) on the
+evaluation seeds
 (``EVAL_SEED + i``, disjoint from every design's and every RL run's seeds) at the fast fidelity
 (the v1 default, modal-reduced) through the native vector env, one episode per sub-env, and
 writes the mean returns to envs/reference_scores.json (shipped with the package). The best
@@ -19,13 +20,13 @@ from flexgym.envs.scores import REFERENCE_FILE
 
 from agents.batch_eval import fly_batch, summary
 from agents.classical import BANK_ID, GLA_ID, ROLL_ID
-from agents.policies import CLASSICAL, classical_policy
+from agents.policies import CLASSICAL, V1_CLASSICAL, classical_policy
 from agents.study import EVAL_SEED, ROOT
 from flexgym import provenance
 
 #: v1 id -> (the task whose classical designs it uses, their names)
 REFERENCES = {
-    LATEST["RollRecovery"]: (ROLL_ID, list(CLASSICAL[ROLL_ID])),
+    LATEST["RollRecovery"]: (ROLL_ID, [*CLASSICAL[ROLL_ID], *V1_CLASSICAL[ROLL_ID]]),
     LATEST["GustLoadAlleviation"]: (GLA_ID, list(CLASSICAL[GLA_ID])),
     LATEST["GustLoadAlleviation-Turbulence"]: (GLA_ID, list(CLASSICAL[GLA_ID])),
     LATEST["BankTracking"]: (BANK_ID, list(CLASSICAL[BANK_ID])),
