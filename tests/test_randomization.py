@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from flexgym.envs.base import HELD_OUT_VARIANTS, NOMINAL, TRAINING_VARIANTS
+from flexgym.envs.roll_recovery import STARTS_V1
 
 import flexgym  # noqa: F401  (registers the ids)
 
@@ -86,7 +87,7 @@ def test_without_randomize_the_episodes_are_unchanged(cache):
     obs, info = plain.reset(seed=5)
     assert "aircraft" not in info
     rng = np.random.default_rng(5)  # the start's own draws: bank, sign, sideslip, rates
-    bank = rng.uniform(10.0, 20.0) * rng.choice([-1.0, 1.0])
+    bank = rng.uniform(*STARTS_V1["medium"]["bank"]) * rng.choice([-1.0, 1.0])
     assert info["roll_deg"] == pytest.approx(bank, rel=1e-9)
 
 
