@@ -102,9 +102,12 @@ tasks' success needs `open_loop_reference=True`, which these runs do not fly: â€
 
 {scores}
 
-These references are the simple laws that exist today (the roll LQR, the root-moment and tuned
-six-gain gust laws, the tuned five-gain bank-tracking law, each designed on training seeds);
-stronger ones (LQG, MPC with preview, bounds) will move the 1.
+These references are the laws that exist today, each designed on training seeds: the roll LQR
+and a three-gain roll law, the one-gain root-moment and the tuned six-gain gust laws, the tuned
+five-gain bank-tracking laws (one per level). Stronger references (LQG, MPC with preview,
+bounds) will move the 1.
+
+{remark}
 
 ## Time step
 
@@ -131,7 +134,7 @@ the default `fork` start method: flexgym selects numba's fork-safe `workqueue` t
 def score_table() -> tuple[str, str, str]:
     """The reference returns per v1 task and level (markdown), their seeds and commit."""
     data = json.loads((ROOT / "envs" / "reference_scores.json").read_text())
-    rows = ["| id | difficulty | open loop | references (mean return [success]) | best (score 1) |",
+    rows = ["| id | difficulty | open loop | references: mean return [success] (score) | best (score 1) |",
             "|----|------------|-----------|--------------------------------------|----------------|"]  # fmt: skip
 
     def cell(run: dict, gust: bool) -> str:
@@ -141,11 +144,32 @@ def score_table() -> tuple[str, str, str]:
     for env_id, levels in data["tasks"].items():
         gust = "GustLoadAlleviation" in env_id
         for level, row in levels.items():
-            refs = ", ".join(f"{name} {cell(run, gust)}"
+            span = row["best"] - row["open_loop"]
+            refs = ", ".join(f"{name} {cell(run, gust)} "
+                             f"({(run['mean_return'] - row['open_loop']) / span:.2f})"
                              for name, run in row["reference_runs"].items())  # fmt: skip
             rows.append(f"| `{env_id}` | {level} | {cell(row['open_loop_run'], gust)} | {refs} | "
                         f"{row['best_name']} |")  # fmt: skip
-    return "\n".join(rows), data["seeds"], data["git_commit"][:7]
+    return "\n".join(rows), data["seeds"], data["git_commit"][:7], _remark(data["tasks"])
+
+
+def _remark(tasks: dict) -> str:
+    """What the hard levels' scores say about the simplest laws (numbers from the table)."""
+    def score(env_id: str, name: str) -> float:
+        row = tasks[env_id]["hard"]
+        run = row["reference_runs"][name]
+        return (run["mean_return"] - row["open_loop"]) / (row["best"] - row["open_loop"])
+
+    gust = [score(i, "root-moment") for i in tasks if "GustLoadAlleviation" in i]
+    roll = tasks["flexgym/RollRecovery-v1"]["hard"]["reference_runs"]
+    import textwrap
+
+    return textwrap.fill(f"The one-gain gust law scores {min(gust):.2f}-{max(gust):.2f} at the hard levels, "
+            "so the gust scores leave room; in roll the three-gain law returns nearly what the "
+            f"LQR does (score {score('flexgym/RollRecovery-v1', 'three-gain'):.2f} at hard) while "
+            f"levelling the wings in time in {100 * roll['three-gain']['success_rate']:.0f} % of "
+            f"the hard episodes against the LQR's {100 * roll['lqr']['success_rate']:.0f} %: there "
+            "the success rate separates them, the return hardly does.", width=96)
 
 
 def variant_table() -> str:
@@ -182,10 +206,10 @@ def main() -> str:
     study = json.loads((ROOT / "validation" / "results" / "gust_timestep.json").read_text())
     rows = [f"| {r['dt']} | {r['peak_root_bending_increment']:.2f} | "
             f"{r['error_vs_extrapolated']:+.2%} |" for r in study["runs"]]  # fmt: skip
-    scores, seeds, commit = score_table()
+    scores, seeds, commit, remark = score_table()
     text = HEADER.format(ids="\n".join(lines), timestep="\n".join(rows),
                          variants=variant_table(), scores=scores, seeds=seeds,
-                         commit=commit) + "\n".join(sections)  # fmt: skip
+                         commit=commit, remark=remark) + "\n".join(sections)  # fmt: skip
     return text
 
 
