@@ -19,6 +19,8 @@ INFO_KEYWORDS: dict[str, tuple[str, ...]] = {
     "flexgym/RollRecovery-v0": ("is_success", "roll_deg"),
     "flexgym/GustLoadAlleviation-v0": ("peak_root_bending_increment",),
     "flexgym/GustLoadAlleviation-Turbulence-v0": ("peak_root_bending_increment",),
+    "flexgym/RollRecovery-v1": ("is_success", "roll_deg"),
+    "flexgym/BankTracking-v1": ("is_success", "tracking_rms_deg", "peak_load_ratio"),
 }
 
 

@@ -58,6 +58,9 @@ def parse_hyperparams(raw: dict[str, Any]) -> dict[str, Any]:
     """Split an RL Zoo entry into (env settings, algorithm kwargs) the way rl_zoo3 does."""
     hp = dict(raw)
     out: dict[str, Any] = {
+        # flexgym's own key (not RL Zoo's): step the n_envs aircraft through the native
+        # batched vector env (agents.vec_adapter.BatchedVecEnv) instead of a DummyVecEnv
+        "native_vec_env": bool(hp.pop("native_vec_env", False)),
         "n_envs": int(hp.pop("n_envs", 1)),
         "n_timesteps": int(float(hp.pop("n_timesteps"))),
         "policy": hp.pop("policy", "MlpPolicy"),
@@ -112,16 +115,33 @@ def make_vec(
     monitor_dir: Path | None,
     normalize,
     training: bool = True,
+    native: bool = False,
+    vec_monitor: bool = False,
 ):
-    """DummyVecEnv of ``n_envs`` seeded envs (one process: the machine's cores are shared),
+    """DummyVecEnv of ``n_envs`` seeded envs (one process: the machine's cores are shared), or
+    with ``native`` the task's batched vector env through BatchedVecEnv and a VecMonitor,
     wrapped in VecNormalize when ``normalize`` asks for it."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
-    thunks = []
-    for rank in range(n_envs):
-        file = str(monitor_dir / f"{rank}") if monitor_dir is not None else None
-        thunks.append(make_env_factory(env_id, env_kwargs, wrappers, file))
-    venv = DummyVecEnv(thunks)
+    if native:
+        import gymnasium as gym
+
+        from agents.vec_adapter import BatchedVecEnv
+
+        if wrappers:
+            raise ValueError(f"native_vec_env takes no env_wrapper, got {wrappers}")
+        file = str(monitor_dir / "0") if monitor_dir is not None else None
+        venv = BatchedVecEnv(gym.make_vec(env_id, num_envs=n_envs,
+                                          vectorization_mode="vector_entry_point", **env_kwargs))
+        venv = VecMonitor(venv, file, info_keywords=INFO_KEYWORDS.get(env_id, ()))  # fmt: skip
+    else:
+        thunks = []
+        for rank in range(n_envs):
+            file = str(monitor_dir / f"{rank}") if monitor_dir is not None else None
+            thunks.append(make_env_factory(env_id, env_kwargs, wrappers, file))
+        venv = DummyVecEnv(thunks)
+        if vec_monitor:  # the wrapper chain of a native training env (SB3 syncs VecNormalize
+            venv = VecMonitor(venv)  # statistics by walking both chains in step)
     venv.seed(seed)
     if normalize:
         kwargs = normalize if isinstance(normalize, dict) else {}
@@ -157,9 +177,11 @@ def train(
     hp = parse_hyperparams(raw)
     steps = int(n_timesteps) if n_timesteps is not None else hp["n_timesteps"]
     kwargs = {**fidelity_kwargs(fidelity), **(env_kwargs or {})}
-    venv = make_vec(env_id, hp["n_envs"], seed, kwargs, hp["env_wrapper"], out, hp["normalize"])
+    venv = make_vec(env_id, hp["n_envs"], seed, kwargs, hp["env_wrapper"], out, hp["normalize"],
+                    native=hp["native_vec_env"])  # fmt: skip
     eval_env = make_vec(
-        env_id, 1, seed + 10_000, kwargs, hp["env_wrapper"], None, hp["normalize"], training=False
+        env_id, 1, seed + 10_000, kwargs, hp["env_wrapper"], None, hp["normalize"], training=False,
+        vec_monitor=hp["native_vec_env"],
     )
     freq = max(1, steps // (n_evaluations * hp["n_envs"]))
     callback = EvalCallback(

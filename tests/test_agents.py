@@ -40,6 +40,34 @@ flexgym/RollRecovery-v0:
 """
 
 
+def test_training_through_the_native_vector_env(tmp_path):
+    """native_vec_env: the n_envs aircraft step in one batched vector env (BatchedVecEnv +
+    VecMonitor); the run writes the same artefacts, its monitor logs every sub-env's episodes
+    with the task metrics, and the policy loads with its statistics."""
+    conf = tmp_path / "ppo.yml"
+    conf.write_text("""
+flexgym/RollRecovery-v1:
+  native_vec_env: true
+  n_envs: 4
+  n_timesteps: 512
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 32
+  batch_size: 64
+  n_epochs: 2
+  policy_kwargs: "dict(net_arch=[16, 16])"
+""")
+    out = tmp_path / "run"
+    cfg = train("ppo", "flexgym/RollRecovery-v1", out, seed=3, fidelity="modal-linear",
+                hyperparams_file=conf, n_evaluations=1, eval_episodes=1,
+                env_kwargs={"max_episode_steps": 40, "n_elements_semispan": 4})  # fmt: skip
+    assert cfg["timesteps_done"] == 512
+    lines = (out / "0.monitor.csv").read_text().splitlines()
+    assert "is_success" in lines[1] and len(lines) - 2 >= 4 * 3  # 4 envs x 128 steps / 40
+    policy = RLPolicy(out)
+    assert policy.normalizer is not None and policy.normalizer.obs_rms.count > 1
+
+
 def test_training_smoke(tmp_path):
     """A few hundred PPO steps through agents.train write a loadable policy, its VecNormalize
     statistics, the exact config and a learning curve."""
