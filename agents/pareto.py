@@ -4,7 +4,8 @@ The LQR family re-solves the shipped roll LQR's Riccati equation (python-control
 its own identified lateral model (the A, B committed in
 agents/trained/flexgym-RollRecovery-v0/classical/lqr.json, so every design follows from committed
 data) for a sweep of the input weight R = r·I, the state weights held at the shipped ones.
-Every design, the open loop and every shipped RL policy fly the same evaluation episodes
+Every design, the open loop and every shipped RL policy (the v0 study's, and those trained on
+the v1 task with agents/hyperparams/v1) fly the same evaluation episodes
 (seeds EVAL_SEED + i) of flexgym/RollRecovery-v1 at each level, at the fast fidelity
 (modal-reduced) through the native vector env (agents.batch_eval). Writes
 agents/results/pareto_roll.json and docs/figures/pareto_roll.png.
@@ -56,6 +57,8 @@ def main(argv: list[str] | None = None) -> None:
     prov = provenance.start(ROOT, args.allow_dirty)
     controllers = {"open loop": None, **lqr_family()}
     controllers.update({name: RLPolicy(path) for name, path in rl_runs(ROLL_ID).items()})
+    # agents trained on the v1 task itself (agents/hyperparams/v1), when shipped
+    controllers.update({f"v1 {name}": RLPolicy(path) for name, path in rl_runs(TASK).items()})
     levels = {}
     for level in LEVELS:
         levels[level] = {}
@@ -88,11 +91,15 @@ def plot(data: dict) -> None:
             ax.annotate(k.split("=")[1], (x, y), fontsize=6, xytext=(3, -8),
                         textcoords="offset points")  # fmt: skip
         for k, v in rows.items():
-            if k.startswith(("ppo", "sac")):
+            if k.startswith("v1 "):
+                ax.plot(v["mean_effort"], v["mean_return"], "*", color="C3", ms=9, alpha=0.9)
+            elif k.startswith(("ppo", "sac")):
                 ax.plot(v["mean_effort"], v["mean_return"], "^" if k.startswith("ppo") else "s",
                         color="C0" if k.startswith("ppo") else "C1", ms=5, alpha=0.8)  # fmt: skip
-        ax.plot([], [], "^", color="C0", label="PPO (each shipped seed)")
-        ax.plot([], [], "s", color="C1", label="SAC (each shipped seed)")
+        ax.plot([], [], "^", color="C0", label="PPO trained on v0 (each seed)")
+        ax.plot([], [], "s", color="C1", label="SAC trained on v0 (each seed)")
+        if any(k.startswith("v1 ") for k in rows):
+            ax.plot([], [], "*", color="C3", ms=9, label="PPO trained on v1 (each seed)")
         ol = rows["open loop"]
         ax.axhline(ol["mean_return"], color="grey", ls=":", label="open loop")
         ax.set_xlabel("mean control effort |a|²/n per step")
