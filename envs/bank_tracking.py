@@ -112,7 +112,8 @@ class BankTrackingEnv(LateralFlightEnv):
     ## Arguments
     `gym.make("flexgym/BankTracking-v1", structure="modal", aero="reduced", sigma=1.5,
     pdih=0.25, dt=0.05, action_repeat=1, difficulty="medium", thrust_control=False,
-    turbulence=0.0, gust_preview=False, render_mode=None, max_episode_steps=800)`; see
+    turbulence=0.0, gust_preview=False, randomize=None, render_mode=None,
+    max_episode_steps=800)`; the truth is `structure="nonlinear", aero="nonlinear"`; see
     docs/envs.md for all of them.
 
     ## Version History
