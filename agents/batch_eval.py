@@ -67,3 +67,18 @@ def summary(runs: dict[str, np.ndarray]) -> dict[str, float]:
         "recovered": int(recovered.sum()),
         "mean_time_to_recover": float(ttr[recovered].mean()) if recovered.any() else None,
     }
+
+
+def episodes_cli(doc: str, default: int, argv: list[str] | None = None):
+    """(args, provenance) of a study script that flies ``--episodes`` evaluation episodes and
+    stamps its results (``--allow-dirty``); ``doc``'s first line is its description."""
+    import argparse
+
+    from agents.study import ROOT
+    from flexgym import provenance
+
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap.add_argument("--episodes", type=int, default=default)
+    provenance.add_dirty_option(ap)
+    args = ap.parse_args(argv)
+    return args, provenance.start(ROOT, args.allow_dirty)

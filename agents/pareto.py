@@ -15,15 +15,12 @@ Run: ``python -m agents.pareto`` (about 5 minutes on 2 cores).
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
-from agents.batch_eval import fly_batch, summary
+from agents.batch_eval import episodes_cli, fly_batch, summary
 from agents.classical import ROLL_ID, LinearFeedback
 from agents.policies import TRAINED, RLPolicy, rl_runs
 from agents.study import RESULTS, ROOT
-from flexgym import provenance
 
 TASK = "flexgym/RollRecovery-v1"
 #: input weights r of R = r·I (the shipped LQR has r = 4)
@@ -50,11 +47,7 @@ def lqr_family(r_values=R_SWEEP) -> dict[str, LinearFeedback]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--episodes", type=int, default=EPISODES)
-    provenance.add_dirty_option(ap)
-    args = ap.parse_args(argv)
-    prov = provenance.start(ROOT, args.allow_dirty)
+    args, prov = episodes_cli(__doc__, EPISODES, argv)
     controllers = {"open loop": None, **lqr_family()}
     controllers.update({name: RLPolicy(path) for name, path in rl_runs(ROLL_ID).items()})
     # agents trained on the v1 task itself (agents/hyperparams/v1), when shipped

@@ -13,16 +13,13 @@ Run: ``python -m agents.reference_scores`` (about 3 minutes on 2 cores).
 
 from __future__ import annotations
 
-import argparse
-
 from flexgym.envs import LATEST
 from flexgym.envs.scores import REFERENCE_FILE
 
-from agents.batch_eval import fly_batch, summary
+from agents.batch_eval import episodes_cli, fly_batch, summary
 from agents.classical import BANK_ID, GLA_ID, ROLL_ID
 from agents.policies import CLASSICAL, V1_CLASSICAL, classical_policy
-from agents.study import EVAL_SEED, ROOT
-from flexgym import provenance
+from agents.study import EVAL_SEED
 
 #: v1 id -> (the task whose classical designs it uses, their names)
 REFERENCES = {
@@ -36,11 +33,7 @@ EPISODES = 30
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--episodes", type=int, default=EPISODES)
-    provenance.add_dirty_option(ap)
-    args = ap.parse_args(argv)
-    prov = provenance.start(ROOT, args.allow_dirty)
+    args, prov = episodes_cli(__doc__, EPISODES, argv)
     tasks: dict = {}
     for env_id, (design_task, names) in REFERENCES.items():
         laws = {name: classical_policy(design_task, name) for name in names}
