@@ -44,7 +44,10 @@ class BankTrackingEnv(LateralFlightEnv):
     (bank-to-bank), then level the wings. The very flexible wing makes this a maneuver-load
     problem: rolling fast loads the wing roots and bends the tips, so the agent trades tracking
     against the structural loads, which are penalized above an allowable and end the episode
-    beyond an ultimate value (maneuver load alleviation).
+    beyond an ultimate value (maneuver load alleviation). On this aircraft the rudder, not the
+    aileron, is the roll control: full aileron alone holds about 2 deg of bank against the
+    dihedral's roll-back, while a yaw into the turn rolls it through the dihedral effect; a
+    banked glide gains airspeed, which the elevator must hold.
 
     ## Action Space
     As `flexgym/RollRecovery-v1`: `Box(-1, 1, (3,), float32)` (4 with `thrust_control=True`),
@@ -105,9 +108,9 @@ class BankTrackingEnv(LateralFlightEnv):
     `pitch_limit`, `altitude_loss`, `airspeed`, `structural_limit`) and `solver_failure`.
     Truncated at the time limit (default 40 s = 800 steps). `info` reports `bank_command_deg`,
     `tracking_rms_deg` (the episode so far), `peak_load_ratio` (the largest |ΔM_root| over the
-    allowable so far: ≤ 1 is within it) and `is_success`: every command captured (|φ − φ_c| <
-    5 deg throughout the 2 s before each command change and before the end) with the loads
-    within the allowable and no departure.
+    allowable so far: ≤ 1 is within it) and `is_success`: every command after the start
+    captured (|φ − φ_c| < 5 deg throughout the 2 s before the next command change, and before
+    the end) with the loads within the allowable and no departure.
 
     ## Arguments
     `gym.make("flexgym/BankTracking-v1", structure="modal", aero="reduced", sigma=1.5,
