@@ -46,23 +46,45 @@ def lqr_family(r_values=R_SWEEP) -> dict[str, LinearFeedback]:
     return laws
 
 
+def pooled_groups(returns: dict[str, np.ndarray]) -> dict[str, dict]:
+    """Each RL algorithm over all its seeds (never a best seed): rliable's IQM of the episode
+    returns pooled over seeds and episodes, with its 95 % percentile-bootstrap interval, and
+    the fraction of episodes above the best LQR's mean return."""
+    from agents.report import iqm_ci
+
+    best_lqr = max(float(r.mean()) for k, r in returns.items() if k.startswith("lqr"))
+    groups: dict[str, list[np.ndarray]] = {}
+    for name, r in returns.items():
+        if "-seed" in name:
+            groups.setdefault(name.rsplit("-seed", 1)[0], []).append(r)
+    out = {}
+    for group, runs in groups.items():
+        x = np.concatenate(runs)
+        iqm, lo, hi = iqm_ci(x)
+        out[group] = {"seeds": len(runs), "iqm_return": iqm, "ci95": [lo, hi],
+                      "above_best_lqr": float(np.mean(x > best_lqr))}  # fmt: skip
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     args, prov = episodes_cli(__doc__, EPISODES, argv)
     controllers = {"open loop": None, **lqr_family()}
     controllers.update({name: RLPolicy(path) for name, path in rl_runs(ROLL_ID).items()})
     # agents trained on the v1 task itself (agents/hyperparams/v1), when shipped
     controllers.update({f"v1 {name}": RLPolicy(path) for name, path in rl_runs(TASK).items()})
-    levels = {}
+    levels, pooled = {}, {}
     for level in LEVELS:
-        levels[level] = {}
+        levels[level], returns = {}, {}
         for name, policy in controllers.items():
-            levels[level][name] = summary(fly_batch(TASK, policy, args.episodes,
-                                                    difficulty=level))  # fmt: skip
+            runs = fly_batch(TASK, policy, args.episodes, difficulty=level)
+            levels[level][name] = summary(runs)
+            returns[name] = runs["return"]
             s = levels[level][name]
             print(f"{level} {name}: return {s['mean_return']:.1f}, effort {s['mean_effort']:.4f}"
                   f", recovered {s['recovered']}/{args.episodes}", flush=True)  # fmt: skip
+        pooled[level] = pooled_groups(returns)
     data = {"task": TASK, "fidelity": "modal-reduced", "episodes": args.episodes,
-            "r_sweep": list(R_SWEEP), "levels": levels}  # fmt: skip
+            "r_sweep": list(R_SWEEP), "levels": levels, "pooled": pooled}  # fmt: skip
     prov.write_json(OUT, data)
     plot(data)
     print(f"wrote {OUT} and {FIGURE}")
