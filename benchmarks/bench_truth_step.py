@@ -12,7 +12,7 @@ random controls every agent step (an RL-like episode), and writes
   the structure (beam or modal step, with its sparse solves), the coupling update, and the rest
   (Python and numpy glue), by each function's own time (cProfile ``tottime``);
 * the cost growth: simulation steps/s of the nonlinear beam + UVLM HALE (Δt = 0.05 s, random
-  controls) at 10, 20, 40 wake rows and at 2, 4, 8 chordwise panels.
+  controls of 30 % of the limits) at 10, 20, 40 wake rows and at 2, 4, 8 chordwise panels.
 
 Run: ``python benchmarks/bench_truth_step.py`` (about 6 minutes on 2 cores; one thread).
 """
@@ -79,9 +79,11 @@ def steps_per_second(env, steps: int, warmup: int, seed: int = 0) -> float:
     return steps / (time.perf_counter() - t)
 
 
-def sim_steps_per_second(steps: int, wake_panels: int = 20, chordwise_panels: int = 4) -> float:
+def sim_steps_per_second(steps: int, wake_panels: int = 20, chordwise_panels: int = 4) -> dict:
     """Simulation steps/s of the nonlinear beam + nonlinear UVLM HALE (σ = 1.5, Δt = 0.05 s)
-    under random aileron, rudder and elevator commands, once the wake is full."""
+    under random aileron, rudder and elevator commands of 30 % of their limits (full-scale
+    random commands drive the beam's Newmark step to non-convergence within seconds at two
+    chordwise panels), once the wake is full; a solver failure is reported, not timed."""
     from flexgym.envs.base import default_cache_dir
 
     from flexgym.scenarios.hale import build_simulation
@@ -93,15 +95,18 @@ def sim_steps_per_second(steps: int, wake_panels: int = 20, chordwise_panels: in
     rng = np.random.default_rng(0)
 
     def step():
-        c = rng.uniform(-1, 1, 3) * np.radians([10.0, 10.0, 5.0])
+        c = 0.3 * rng.uniform(-1, 1, 3) * np.radians([10.0, 10.0, 5.0])
         sim.step(controls={"aileron": c[0], "rudder": c[1], "elevator": c[2]})
 
-    for _ in range(wake_panels + 2):
-        step()
-    t = time.perf_counter()
-    for _ in range(steps):
-        step()
-    return steps / (time.perf_counter() - t)
+    try:
+        for _ in range(wake_panels + 2):
+            step()
+        t = time.perf_counter()
+        for _ in range(steps):
+            step()
+    except Exception as exc:  # a solver failure: say so in the results
+        return {"steps_per_s": None, "error": f"{type(exc).__name__}: {exc}"}
+    return {"steps_per_s": steps / (time.perf_counter() - t), "error": None}
 
 
 def profile(env, steps: int, warmup: int) -> dict[str, float]:
@@ -149,10 +154,10 @@ def main(argv: list[str] | None = None) -> None:
     growth = {"wake_rows": {}, "chordwise_panels": {}}
     for rows in (10, 20, 40):
         growth["wake_rows"][rows] = sim_steps_per_second(args.steps // 2, wake_panels=rows)
-        print(f"wake rows {rows}: {growth['wake_rows'][rows]:.1f} steps/s", flush=True)
+        print(f"wake rows {rows}: {growth['wake_rows'][rows]}", flush=True)
     for m in (2, 4, 8):
         growth["chordwise_panels"][m] = sim_steps_per_second(args.steps // 2, chordwise_panels=m)
-        print(f"chordwise panels {m}: {growth['chordwise_panels'][m]:.1f} steps/s", flush=True)
+        print(f"chordwise panels {m}: {growth['chordwise_panels'][m]}", flush=True)
     data = {"cases": cases, "growth": growth, "steps": args.steps, "sigma": 1.5,
             "threads": 1}  # fmt: skip
     prov.write_json(OUT, data)
