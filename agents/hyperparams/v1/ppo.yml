@@ -20,3 +20,20 @@ flexgym/RollRecovery-v1:
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+
+flexgym/BankTracking-v1:
+  native_vec_env: true
+  # the roll task's settings; 32 envs x 128 steps = 4096 samples per update (5 episodes of 800)
+  n_envs: 32
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
