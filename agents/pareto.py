@@ -46,13 +46,16 @@ def lqr_family(r_values=R_SWEEP) -> dict[str, LinearFeedback]:
     return laws
 
 
-def pooled_groups(returns: dict[str, np.ndarray]) -> dict[str, dict]:
+def pooled_groups(returns: dict[str, np.ndarray], reference: float | None = None,
+                  label: str = "above_best_lqr") -> dict[str, dict]:  # fmt: skip
     """Each RL algorithm over all its seeds (never a best seed): rliable's IQM of the episode
     returns pooled over seeds and episodes, with its 95 % percentile-bootstrap interval, and
-    the fraction of episodes above the best LQR's mean return."""
+    the fraction of episodes (``label``) above ``reference`` (default: the best LQR's mean
+    return)."""
     from agents.report import iqm_ci
 
-    best_lqr = max(float(r.mean()) for k, r in returns.items() if k.startswith("lqr"))
+    if reference is None:
+        reference = max(float(r.mean()) for k, r in returns.items() if k.startswith("lqr"))
     groups: dict[str, list[np.ndarray]] = {}
     for name, r in returns.items():
         if "-seed" in name:
@@ -62,7 +65,7 @@ def pooled_groups(returns: dict[str, np.ndarray]) -> dict[str, dict]:
         x = np.concatenate(runs)
         iqm, lo, hi = iqm_ci(x)
         out[group] = {"seeds": len(runs), "iqm_return": iqm, "ci95": [lo, hi],
-                      "above_best_lqr": float(np.mean(x > best_lqr))}  # fmt: skip
+                      label: float(np.mean(x > reference))}  # fmt: skip
     return out
 
 
