@@ -38,7 +38,8 @@ def main(argv: list[str] | None = None) -> None:
             returns[name] = runs["return"]
             s = levels[level][name]
             print(f"{level} {name}: return {s['mean_return']:.1f}, success "
-                  f"{s['success_rate']:.2f}, effort {s['mean_effort']:.4f}", flush=True)  # fmt: skip
+                  f"{s['success_rate']:.2f}, effort {s['mean_effort']:.4f}",
+                  flush=True)  # fmt: skip
         best = max(float(np.mean(r)) for k, r in returns.items() if k.startswith("tuned"))
         pooled[level] = pooled_groups(returns, best, label="above_best_tuned_law")
     data = {"task": BANK_ID, "fidelity": "modal-reduced", "episodes": args.episodes,
