@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.batch_eval import episodes_cli, fly_batch, summary
+from agents.batch_eval import episodes_cli, fly_levels
 from agents.classical import BANK_ID
 from agents.pareto import pooled_groups
 from agents.policies import CLASSICAL, RLPolicy, classical_policy, rl_runs
@@ -29,19 +29,11 @@ def main(argv: list[str] | None = None) -> None:
     controllers = {"open loop": None}
     controllers.update({name: classical_policy(BANK_ID, name) for name in CLASSICAL[BANK_ID]})
     controllers.update({name: RLPolicy(path) for name, path in rl_runs(BANK_ID).items()})
-    levels, pooled = {}, {}
-    for level in LEVELS:
-        levels[level], returns = {}, {}
-        for name, policy in controllers.items():
-            runs = fly_batch(BANK_ID, policy, args.episodes, difficulty=level)
-            levels[level][name] = summary(runs)
-            returns[name] = runs["return"]
-            s = levels[level][name]
-            print(f"{level} {name}: return {s['mean_return']:.1f}, success "
-                  f"{s['success_rate']:.2f}, effort {s['mean_effort']:.4f}",
-                  flush=True)  # fmt: skip
-        best = max(float(np.mean(r)) for k, r in returns.items() if k.startswith("tuned"))
-        pooled[level] = pooled_groups(returns, best, label="above_best_tuned_law")
+    levels, returns = fly_levels(BANK_ID, controllers, LEVELS, args.episodes)
+    pooled = {}
+    for level, by_name in returns.items():
+        best = max(float(np.mean(r)) for k, r in by_name.items() if k.startswith("tuned"))
+        pooled[level] = pooled_groups(by_name, best, label="above_best_tuned_law")
     data = {"task": BANK_ID, "fidelity": "modal-reduced", "episodes": args.episodes,
             "levels": levels, "pooled": pooled}  # fmt: skip
     prov.write_json(OUT, data)

@@ -82,3 +82,20 @@ def episodes_cli(doc: str, default: int, argv: list[str] | None = None):
     provenance.add_dirty_option(ap)
     args = ap.parse_args(argv)
     return args, provenance.start(ROOT, args.allow_dirty)
+
+
+def fly_levels(env_id: str, controllers: dict, levels, episodes: int):
+    """Every controller at every level: {level: {name: summary}} and {level: {name: the
+    per-episode returns}}, one line printed per flown cell."""
+    summaries: dict = {}
+    returns: dict = {}
+    for level in levels:
+        summaries[level], returns[level] = {}, {}
+        for name, policy in controllers.items():
+            runs = fly_batch(env_id, policy, episodes, difficulty=level)
+            s = summaries[level][name] = summary(runs)
+            returns[level][name] = runs["return"]
+            print(f"{level} {name}: return {s['mean_return']:.1f}, success "
+                  f"{s['success_rate']:.2f}, effort {s['mean_effort']:.4f}",
+                  flush=True)  # fmt: skip
+    return summaries, returns

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.batch_eval import episodes_cli, fly_batch, summary
+from agents.batch_eval import episodes_cli, fly_levels
 from agents.classical import ROLL_ID, LinearFeedback
 from agents.policies import TRAINED, RLPolicy, rl_runs
 from agents.study import RESULTS, ROOT
@@ -75,17 +75,8 @@ def main(argv: list[str] | None = None) -> None:
     controllers.update({name: RLPolicy(path) for name, path in rl_runs(ROLL_ID).items()})
     # agents trained on the v1 task itself (agents/hyperparams/v1), when shipped
     controllers.update({f"v1 {name}": RLPolicy(path) for name, path in rl_runs(TASK).items()})
-    levels, pooled = {}, {}
-    for level in LEVELS:
-        levels[level], returns = {}, {}
-        for name, policy in controllers.items():
-            runs = fly_batch(TASK, policy, args.episodes, difficulty=level)
-            levels[level][name] = summary(runs)
-            returns[name] = runs["return"]
-            s = levels[level][name]
-            print(f"{level} {name}: return {s['mean_return']:.1f}, effort {s['mean_effort']:.4f}"
-                  f", recovered {s['recovered']}/{args.episodes}", flush=True)  # fmt: skip
-        pooled[level] = pooled_groups(returns)
+    levels, returns = fly_levels(TASK, controllers, LEVELS, args.episodes)
+    pooled = {level: pooled_groups(returns[level]) for level in LEVELS}
     data = {"task": TASK, "fidelity": "modal-reduced", "episodes": args.episodes,
             "r_sweep": list(R_SWEEP), "levels": levels, "pooled": pooled}  # fmt: skip
     prov.write_json(OUT, data)
