@@ -32,7 +32,7 @@ Modes are named from their eigenvectors, not their frequencies:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -60,6 +60,9 @@ class Mode:
     rigid_fraction: float
     symmetric_fraction: float
     vector: np.ndarray
+    #: the rigid motion's pattern (mean-axes velocities, angular ones × semi-span, m/s): what
+    #: carries a flight-mode name from one case to the next (kept when ``vector`` is dropped)
+    rigid_motion: np.ndarray | None = None
 
 
 @limited  # ARPACK's dense updates: one BLAS thread unless set (flexgym.threads)
@@ -127,13 +130,51 @@ def _ordinal(n: int) -> str:
     return {1: "1st", 2: "2nd", 3: "3rd"}.get(n, f"{n}th")
 
 
-def _features(system: MonolithicSystem, v: np.ndarray, lam: complex) -> dict:
+#: stiffness factor of the frozen-shape reference (the elastic frequencies x 100)
+FROZEN_STIFFENING = 1e4
+#: an elastic-dominated root is "aerodynamic" when the structure follows the flow
+#: quasi-statically: kinetic / strain energy of its elastic part below this (a free vibration
+#: has them equal; the stiff wing under a wake root, σ = 5000: 1e-4 to 1e-2)
+QUASI_STATIC = 0.1
+#: a root is "aerodynamic" when its bound circulation is this many times the part its own
+#: motion induces (the rest is the wake's)
+WAKE_DRIVEN = 30.0
+#: least rigid-motion correlation (MAC) to carry a flight-mode name
+MIN_FLIGHT_MAC = 0.5
+
+
+class _Energy:
+    """The structural matrices that split an eigenvector's energy (see :func:`modes`)."""
+
+    def __init__(self, system: MonolithicSystem):
+        bl, ns = system.blocks, system.n_struct
+        E = system.E.tocsr()
+        self.ok = "stiffness" in system.info
+        if not self.ok:
+            return
+        mass = E[bl["a"], :][:, bl["a"]].toarray()  # R3's block: M a_{n+1}
+        k = system.info["stiffness"]
+        k = (k.toarray() if sp.issparse(k) else np.asarray(k))[:ns, :ns]
+        self.k = 0.5 * (k + k.T)
+        if system.free_flying:
+            m_rr, m_rs = mass[ns:, ns:], mass[ns:, :ns]
+            self.coupling = np.linalg.solve(m_rr, m_rs)  # M_RR^-1 M_RS
+            self.m_rr = m_rr
+            self.m_el = mass[:ns, :ns] - m_rs.T @ self.coupling  # Schur complement
+        else:
+            self.coupling = None
+            self.m_el = mass[:ns, :ns]
+        self.kw = E[bl["bound"], :][:, bl["wake"]]
+        self.kq = E[bl["bound"], :][:, bl["q"]]
+        self.kv = E[bl["bound"], :][:, bl["v"]]
+
+
+def _features(system: MonolithicSystem, v: np.ndarray, lam: complex, en: _Energy) -> dict:
     info, bl, ns = system.info, system.blocks, system.n_struct
     span = info.get("semispan", 1.0)
     chord = info.get("chord", 1.0)
     q = v[bl["q"]]
-    trans = q.reshape(-1, 6)[:, :3]
-    d_el = float(np.abs(trans).max(initial=0.0))
+    qdot = v[bl["v"]][:ns]
     sym_el = asym_el = 0.0
     if system.mirror is not None:
         perm, sign = system.mirror
@@ -141,17 +182,36 @@ def _features(system: MonolithicSystem, v: np.ndarray, lam: complex) -> dict:
         s, a = 0.5 * (q + mq), 0.5 * (q - mq)
         sym_el = float(np.sum(np.abs(s.reshape(-1, 6)[:, :3]) ** 2))
         asym_el = float(np.sum(np.abs(a.reshape(-1, 6)[:, :3]) ** 2))
-    feat = dict(d_el=d_el, sym_el=sym_el, asym_el=asym_el, long=0.0, lat=0.0, d_rig=0.0)
+    feat = dict(sym_el=sym_el, asym_el=asym_el, long=0.0, lat=0.0, rigid=np.zeros(6))
+    # energies (J per the eigenvector's scale): rigid = the kinetic energy of the total
+    # momentum, 1/2 b^H M_RR b with b = beta + M_RR^-1 M_RS qdot (the mean axes' velocity);
+    # elastic = the rest of the kinetic energy, 1/2 qdot^H (M_SS - M_SR M_RR^-1 M_RS) qdot,
+    # plus the strain energy 1/2 |q^H K q|. The two kinetic parts add up to 1/2 v^H M v exactly
+    e_rig = 0.0
+    if en.ok:
+        e_kin = 0.5 * float(np.real(qdot.conj() @ en.m_el @ qdot))
+        e_strain = 0.5 * float(abs(q.conj() @ en.k @ q))
+        if system.free_flying:
+            b = v[bl["v"]][ns:] + en.coupling @ qdot
+            e_rig = 0.5 * float(np.real(b.conj() @ en.m_rr @ b))
+        gw = en.kw @ v[bl["wake"]]
+        gm = en.kq @ q + en.kv @ v[bl["v"]]
+        wake_ratio = float(np.linalg.norm(gw) / max(np.linalg.norm(gm), 1e-300))
+    else:  # no structural matrices: displacement norms (the elastic share by translations)
+        e_kin = e_strain = float(np.sum(np.abs(q.reshape(-1, 6)[:, :3]) ** 2))
+        wake_ratio = 0.0
+    feat.update(e_rig=e_rig, e_kin=e_kin, e_strain=e_strain, wake_ratio=wake_ratio)
     if system.free_flying:
         beta = v[bl["v"]][ns:]
         eul = v[bl["euler"]]
+        b = beta + (en.coupling @ qdot if en.ok else 0.0)
+        feat["rigid"] = np.r_[b[:3], b[3:] * span]  # m/s: the rigid motion's pattern
         tr = beta[:3] / lam if abs(lam) > 1e-9 else np.zeros(3)
         long_ = np.array([tr[0], tr[2], eul[1] * span])
         lat = np.array([tr[1], eul[0] * span, eul[2] * span])
         feat.update(
             long=float(np.sum(np.abs(long_) ** 2)),
             lat=float(np.sum(np.abs(lat) ** 2)),
-            d_rig=float(np.sqrt(np.sum(np.abs(long_) ** 2) + np.sum(np.abs(lat) ** 2))),
             du=abs(beta[0]), dw=abs(beta[2]), phi=abs(eul[0]), psi=abs(eul[2]),
             p=abs(beta[3]), r=abs(beta[5]), dv=abs(beta[1]), span=span,
         )  # fmt: skip
@@ -164,8 +224,6 @@ def _features(system: MonolithicSystem, v: np.ndarray, lam: complex) -> dict:
             "in-plane bending": float(np.sum(np.abs(w[:, 0]) ** 2)),
             "torsion": float(np.sum(np.abs(w[:, 4] * 0.5 * chord) ** 2)),
         }
-    gb = v[bl["bound"]]
-    feat["aero"] = float(np.abs(gb).max(initial=0.0)) / (info.get("speed", 1.0) * chord)
     return feat
 
 
@@ -173,73 +231,187 @@ _FLIGHT = ("phugoid", "short period", "Dutch roll", "roll oscillation", "spiral"
            "roll subsidence")  # fmt: skip
 
 
-def _name(f: dict, lam: complex, free: bool, mirrored: bool) -> tuple[str, float, float]:
-    """Provisional name from the eigenvector features (see the module docstring)."""
-    oscill = abs(lam.imag) > 1e-6 * max(1.0, abs(lam))
-    rig = f["d_rig"] / max(f["d_rig"] + f["d_el"], 1e-300)
+def _shares(f: dict, free: bool) -> tuple[float, float]:
+    """(rigid energy fraction, symmetric fraction) of a root's features."""
+    total = f["e_rig"] + f["e_kin"] + f["e_strain"]
+    rig = f["e_rig"] / total if total > 0 else (1.0 if free else 0.0)
     if free:
         tot_sym = f["long"] + f["sym_el"]
         tot = tot_sym + f["lat"] + f["asym_el"]
     else:
         tot_sym, tot = f["sym_el"], f["sym_el"] + f["asym_el"]
-    sym = tot_sym / tot if tot > 0 else 1.0
-    if max(f["d_rig"], f["d_el"]) < 1e-3 * f["aero"]:
-        return "aerodynamic", rig, sym
-    if free and rig > 0.5:
-        if f["long"] >= f["lat"]:
-            if not oscill:
-                return "longitudinal real", rig, sym
-            return ("phugoid" if f["du"] > f["dw"] else "short period"), rig, sym
-        if abs(lam) < 1e-6 and f["psi"] > 10 * f["phi"]:
-            return "heading", rig, sym
-        if oscill:
-            # sideslip |δv|/V against the roll helix angle |p| b / (2V)
-            dutch = f["dv"] >= f["p"] * f["span"]
-            return ("Dutch roll" if dutch else "roll oscillation"), rig, sym
-        if f["psi"] > f["phi"]:
-            return "spiral", rig, sym
-        return ("roll subsidence" if f["p"] > f["r"] else "lateral real"), rig, sym
-    prefix = ("symmetric " if sym >= 0.5 else "antisymmetric ") if mirrored else ""
-    shape = f.get("shape")
-    kind = max(shape, key=shape.get) if shape else "elastic"
-    return f"{prefix}{kind}", rig, sym
+    return rig, (tot_sym / tot if tot > 0 else 1.0)
 
 
-def modes(system: MonolithicSystem, k: int = 50, shift: float | None = None) -> list[Mode]:
-    """Named modes (one of each complex pair, Im λ ≥ 0), sorted by frequency.
+def _flight_class(f: dict, lam: complex) -> str:
+    """The rigid-aircraft name of a rigid-dominated root (the frozen-shape reference's rule)."""
+    oscill = abs(lam.imag) > 1e-6 * max(1.0, abs(lam))
+    if f["long"] >= f["lat"]:
+        if not oscill:
+            return "longitudinal real"
+        return "phugoid" if f["du"] > f["dw"] else "short period"
+    if oscill:
+        # sideslip |δv|/V against the roll helix angle |p| b / (2V)
+        return "Dutch roll" if f["dv"] >= f["p"] * f["span"] else "roll oscillation"
+    if f["psi"] > f["phi"]:
+        return "spiral"
+    return "roll subsidence" if f["p"] > f["r"] else "lateral real"
 
-    Eigenvalues at z ≈ 0 (no continuous counterpart) are dropped. Each flight-dynamics name
-    goes to the least damped mode of its class (largest Re λ); the other, heavily damped
-    members of a class are the aerodynamic-lag modes the wake adds to the rigid body
-    ("aerodynamic lag, longitudinal/lateral"). Elastic modes are numbered by frequency."""
+
+def _is_heading(f: dict, lam: complex) -> bool:
+    return abs(lam) < 1e-6 and f.get("psi", 0.0) > 10 * f.get("phi", 0.0)
+
+
+def _mac(a: np.ndarray, b: np.ndarray) -> float:
+    den = float(np.real(a.conj() @ a) * np.real(b.conj() @ b))
+    return float(abs(a.conj() @ b) ** 2 / den) if den > 0 else 0.0
+
+
+def frozen_shape_system(system: MonolithicSystem, factor: float = FROZEN_STIFFENING):
+    """The same linearization with the elastic stiffness (K_SS, the trimmed shape's tangent)
+    multiplied by ``factor``: the aircraft frozen in its trimmed shape, whose flight modes are
+    those of a rigid aircraft (the elastic ones move out of the slow region, x √factor)."""
+    bl, ns = system.blocks, system.n_struct
+    k = sp.csr_matrix(system.info["stiffness"])
+    k_ss = k[:ns, :ns]
+    n, ra, cq = system.n_states, bl["a"].start, bl["q"].start
+    add = sp.coo_matrix(((factor - 1.0) * k_ss).tocoo())
+    extra = sp.csc_matrix((add.data, (add.row + ra, add.col + cq)), shape=(n, n))
+    stiffer = sp.vstack([k_ss * factor, k[ns:, :]]).tocsr()
+    return replace(system, E=(system.E + extra).tocsc(), _lu=None,
+                   info={**system.info, "stiffness": stiffer})  # fmt: skip
+
+
+def _modes_of(system: MonolithicSystem, k: int, shift) -> list[tuple[Mode, dict]]:
     z, vec = discrete_eigenvalues(system, k, shift)
     lam = continuous(z, system.dt)
     keep = np.isfinite(lam) & (lam.imag >= -1e-9)
+    en = _Energy(system)
     out = []
     for zi, li, vi in zip(z[keep], lam[keep], vec.T[keep]):
-        f = _features(system, vi, complex(li))
-        name, rig, sym = _name(f, complex(li), system.free_flying, system.mirror is not None)
+        li = complex(li)
+        f = _features(system, vi, li, en)
+        rig, sym = _shares(f, system.free_flying)
         mag = abs(li)
-        out.append(Mode(name, complex(li), complex(zi), float(abs(li.imag)),
-                        float(-li.real / mag) if mag > 1e-6 else 0.0, rig, sym, vi))  # fmt: skip
+        m = Mode("", li, complex(zi), float(abs(li.imag)),
+                 float(-li.real / mag) if mag > 1e-6 else 0.0, rig, sym, vi,
+                 f["rigid"] if system.free_flying else None)  # fmt: skip
+        out.append((m, f))
+    return out
+
+
+def _lag(m: Mode) -> str:
+    return "aerodynamic lag, " + ("longitudinal" if m.symmetric_fraction >= 0.5 else "lateral")
+
+
+def _name_rigid_limit(found: list[tuple[Mode, dict]]) -> None:
+    """Names of a (near-)rigid aircraft: each flight-mode class's least damped rigid-dominated
+    root takes the class's name; the other members are the wake's aerodynamic-lag roots."""
+    for m, f in found:
+        if _is_heading(f, m.eigenvalue):
+            m.name = "heading"
+        elif m.rigid_fraction > 0.5:
+            m.name = _flight_class(f, m.eigenvalue)
     for label in _FLIGHT:
-        same = [m for m in out if m.name == label]
-        if len(same) > 1:
-            best = max(same, key=lambda m: m.eigenvalue.real)
-            for m in same:
-                if m is not best:
-                    m.name = "aerodynamic lag, " + (
-                        "longitudinal" if m.symmetric_fraction >= 0.5 else "lateral"
-                    )
-    for m in out:
-        if m.name in ("longitudinal real", "lateral real"):
-            m.name = "aerodynamic lag, " + m.name.split()[0]
-    out.sort(key=lambda m: (m.frequency, -m.eigenvalue.real))
+        same = [m for m, _ in found if m.name == label]
+        # the short period: the slowest pitch-heave pair (|λ|); the wake's lag pairs with the
+        # same rigid pattern are faster (|λ| ≈ 0.2-0.5 V/c) though some are less damped
+        # (σ = 5000: −3.53 ± 8.74i against the short period's −3.10 ± 1.87i)
+        best = (min(same, key=lambda x: abs(x.eigenvalue)) if label == "short period" else
+                max(same, key=lambda x: x.eigenvalue.real)) if same else None  # fmt: skip
+        for m in same:
+            if m is not best:
+                m.name = _lag(m)
+    # one roll mode: the roll subsidence of the rigid aircraft, or its oscillatory form
+    roll = [m for m, _ in found if m.name in ("roll oscillation", "roll subsidence")]
+    for m in roll:
+        if m is not max(roll, key=lambda x: x.eigenvalue.real):
+            m.name = _lag(m)
+
+
+def _carry_flight_names(found: list[tuple[Mode, dict]], reference: list[Mode]) -> None:
+    """Each named flight mode of ``reference`` goes to the root whose rigid motion correlates
+    best with its own (MAC of the mean-axes velocities, angular ones × semi-span), greedily
+    from the highest correlation, at least MIN_FLIGHT_MAC; a roll mode is called "roll
+    subsidence" where its root is real and "roll oscillation" where it is a pair."""
+    refs = [r for r in reference if r.name in _FLIGHT and r.rigid_motion is not None]
+    pairs = []
+    for i, (m, f) in enumerate(found):
+        if m.name == "heading":
+            continue
+        for j, r in enumerate(refs):
+            pairs.append((_mac(f["rigid"], r.rigid_motion), i, j))
+    taken_i, taken_j = set(), set()
+    for c, i, j in sorted(pairs, reverse=True):
+        if c < MIN_FLIGHT_MAC:
+            break
+        if i in taken_i or j in taken_j:
+            continue
+        m = found[i][0]
+        name = refs[j].name
+        if name in ("roll oscillation", "roll subsidence"):
+            name = "roll oscillation" if m.frequency > 0 else "roll subsidence"
+        m.name = name
+        taken_i.add(i)
+        taken_j.add(j)
+
+
+def modes(
+    system: MonolithicSystem,
+    k: int = 50,
+    shift: float | None = None,
+    reference: list[Mode] | None = None,
+) -> list[Mode]:
+    """Named modes (one of each complex pair, Im λ ≥ 0), sorted by frequency.
+
+    Eigenvalues at z ≈ 0 (no continuous counterpart) are dropped. Names (docs/stability.md,
+    "Mode names"): a free aircraft's flight modes are seeded on the same linearization frozen
+    in its trimmed shape (:func:`frozen_shape_system`, named by the rigid aircraft's rules) and
+    carried to the roots whose rigid motion correlates best with theirs; with ``reference``
+    (the modes of a neighbouring case, e.g. the previous point of a root locus, vectors kept)
+    they are carried from those instead. Then: λ = 0 with pure yaw is the heading; a root
+    whose elastic part moves quasi-statically (kinetic/strain energy < QUASI_STATIC) or whose
+    bound circulation is wake-driven (> WAKE_DRIVEN times its motion-induced part) is an
+    aerodynamic-lag root; a remaining rigid-dominated one (rigid energy fraction > 1/2) too;
+    an elastic-dominated oscillatory root is (anti)symmetric + its dominant wing shape,
+    numbered by frequency within its class; a real one is "overdamped" + that name."""
+    found = _modes_of(system, k, shift)
+    for m, f in found:
+        if _is_heading(f, m.eigenvalue):
+            m.name = "heading"
+    if system.free_flying:
+        if reference is None and _Energy(system).ok:
+            frozen = _modes_of(frozen_shape_system(system), k, shift)
+            _name_rigid_limit(frozen)
+            reference = [m for m, _ in frozen]
+        if reference is not None:
+            _carry_flight_names(found, reference)
+        else:
+            _name_rigid_limit(found)
+    mirrored = system.mirror is not None
+    for m, f in found:
+        if m.name:
+            continue
+        quasi_static = f["e_kin"] < QUASI_STATIC * f["e_strain"]
+        if quasi_static or f["wake_ratio"] > WAKE_DRIVEN or (
+            system.free_flying and m.rigid_fraction > 0.5
+        ):
+            m.name = _lag(m) if system.free_flying else "aerodynamic"
+            continue
+        prefix = ("symmetric " if m.symmetric_fraction >= 0.5 else "antisymmetric ") \
+            if mirrored else ""  # fmt: skip
+        shape = f.get("shape")
+        kind = max(shape, key=shape.get) if shape else "elastic"
+        m.name = f"{prefix}{kind}" if m.frequency > 0 else f"overdamped {prefix}{kind}"
+    out = [m for m, _ in found]
+    # ordinals by the natural frequency |λ| (the in-vacuo frequency's continuation: an
+    # aerodynamically damped bending keeps |λ| near it while its Im λ falls)
     counts: dict[str, int] = {}
-    for m in out:
+    for m in sorted(out, key=lambda m: abs(m.eigenvalue)):
         if m.name.startswith(("symmetric ", "antisymmetric ", "elastic")):
             counts[m.name] = counts.get(m.name, 0) + 1
             m.name = f"{m.name} {_ordinal(counts[m.name])}"
+    out.sort(key=lambda m: (m.frequency, -m.eigenvalue.real))
     return out
 
 

@@ -129,11 +129,14 @@ def hale_stability(
     wake_panels: int = 20,
     k: int = 50,
     cache_dir=None,
+    reference: list[Mode] | None = None,
 ) -> tuple[MonolithicSystem, list[Mode]]:
-    """Trim the HALE (the fidelity factory), build its monolithic system, return its modes."""
+    """Trim the HALE (the fidelity factory), build its monolithic system, return its modes
+    (``reference``: a neighbouring case's modes to carry the flight-mode names from, see
+    :func:`flexgym.linear.stability.modes`)."""
     sim = build_simulation("nonlinear", sigma=sigma, pdih=pdih,
                            n_elements_semispan=n_elements_semispan, dt=dt, speed=speed,
                            chordwise_panels=chordwise_panels, wake_panels=wake_panels,
                            cache_dir=cache_dir)  # fmt: skip
     system = build_monolithic(sim)
-    return system, modes(system, k=min(k, system.n_states - 3))
+    return system, modes(system, k=min(k, system.n_states - 3), reference=reference)
