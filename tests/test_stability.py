@@ -18,11 +18,13 @@ from flexgym.linear.equilibration import equilibration
 from flexgym.linear.monolithic import build_monolithic
 from flexgym.linear.stability import (
     StabilityError,
+    _mac,
     continuous,
     discrete_eigenvalues,
     modes,
 )
 from flexgym.scenarios.hale import hale_stability, trim_hale
+from flexgym.structure.free_modes import free_free_modes
 
 
 @pytest.fixture(scope="module")
@@ -140,22 +142,93 @@ def test_damping_ratio_is_that_of_the_discrete_pole(system, record):
         assert -lam.real / abs(lam) == pytest.approx(zeta, rel=1e-12)
 
 
-def test_flight_modes_of_the_very_flexible_aircraft_are_named(tmp_path):
-    """At σ = 1.5 the flight modes carry wing bending: the roll subsidence's rigid fraction is
-    0.56 (the 16-element root locus in validation/results/root_locus.json: 0.555). A free
-    aircraft still has each of them once (reference: flight-dynamics knowledge, as above), and
-    the names follow the documented rule (rigid fraction above one half)."""
-    _, found = hale_stability(1.5, 0.25, n_elements_semispan=4, k=20, cache_dir=tmp_path)
+@pytest.fixture(scope="module")
+def stiff_and_flexible(tmp_path_factory):
+    """The coarse HALE (4 elements per semi-span, pdih 1/4, Δt = 0.05 s, 20 wake rows) at
+    σ = 5000 and σ = 1.5, 50 eigenvalues each, trimmed separately."""
+    cache = tmp_path_factory.mktemp("names")
+    return {s: hale_stability(s, 0.25, n_elements_semispan=4, k=50, cache_dir=cache)
+            for s in (5000.0, 1.5)}  # fmt: skip
+
+
+def _in_vacuo(system):
+    """The free-free in-vacuo modes of the trimmed beam (flexgym.structure.free_modes: the
+    structure alone, no aerodynamics) and each one's symmetric fraction under y -> −y."""
+    ns, bl = system.n_struct, system.blocks
+    mass = system.E.tocsr()[bl["a"], :][:, bl["a"]].toarray()
+    k = system.info["stiffness"].toarray()[:ns, :ns]
+    fm = free_free_modes(mass, np.pad(0.5 * (k + k.T), ((0, 6), (0, 6))), 12)
+    perm, sign = system.mirror
+    phi = fm.shapes[:ns, :12]
+    sym = np.array([np.sum((0.5 * (p + sign * p[perm])) ** 2) / np.sum(p**2) for p in phi.T])
+    return fm.frequencies, phi, sym, mass[:ns, :ns]
+
+
+def _structural_mac(q, phi, m_ss):
+    num = np.abs(phi.T @ m_ss @ q) ** 2
+    den = np.real(q.conj() @ m_ss @ q) * np.einsum("ij,ij->j", phi, m_ss @ phi)
+    return num / den
+
+
+@pytest.mark.slow
+def test_stiff_aircraft_has_no_elastic_names_in_the_slow_region(stiff_and_flexible):
+    """σ = 5000: the wing's first in-vacuo elastic mode (the independent reference:
+    flexgym.structure.free_modes, the trimmed beam alone) lies above 100 rad/s, while every root
+    found near z = 1 has |λ| < 20 /s; a structural mode cannot sit 5x below its in-vacuo
+    frequency away from divergence, so none may take an elastic name (the former names put
+    "bending 1st" to "5th" on wake roots at −12 to −15 /s; their elastic parts are
+    quasi-static: kinetic/strain energy 1e-5 to 3e-3)."""
+    system, found = stiff_and_flexible[5000.0]
+    freqs, *_ = _in_vacuo(system)
+    assert freqs[0] > 100.0
+    assert max(abs(m.eigenvalue) for m in found) < freqs[0] / 5
+    kinds = ("symmetric", "antisymmetric", "overdamped", "elastic")
+    elastic = [m.name for m in found if m.name.startswith(kinds)]
+    assert not elastic, elastic
     names = [m.name for m in found]
-    for name in ("phugoid", "short period", "Dutch roll", "spiral", "roll subsidence", "heading"):
+    for name in ("phugoid", "short period", "Dutch roll", "spiral", "heading"):
         assert names.count(name) == 1, names
-    roll = next(m for m in found if m.name == "roll subsidence")
-    assert 0.5 < roll.rigid_fraction < 0.7 and roll.frequency == 0.0
-    assert roll.symmetric_fraction < 0.01 and roll.damping == 1.0
+    assert names.count("roll oscillation") + names.count("roll subsidence") == 1, names
+
+
+@pytest.mark.slow
+def test_flexible_aircraft_names_match_the_stiff_aircraft_and_the_in_vacuo_modes(
+    stiff_and_flexible,
+):
+    """σ = 1.5 against two independent classifications.
+
+    Flight modes: the σ = 5000 aircraft (trimmed on its own, nearly rigid) has the rigid
+    aircraft's flight modes; each flight name at σ = 1.5 must sit on the root whose rigid motion
+    (mean-axes velocities, angular ones × semi-span) correlates best with that mode's (MAC), and
+    the correlation must be at least 0.7 (measured: phugoid 1.00, Dutch roll 0.90, spiral 0.94,
+    roll oscillation 1.00, short period 0.76; the former short-period label sat on
+    −6.57 ± 3.87i, MAC 0.13). Exactly one roll mode.
+
+    Elastic modes: the trimmed beam's in-vacuo free-free modes; every root named symmetric /
+    antisymmetric must correlate (mass-weighted MAC of the nodal displacements) at least 0.5
+    with an in-vacuo mode of that symmetry, and "symmetric bending 1st" with the first
+    symmetric in-vacuo mode (the first bending) at least 0.9."""
+    stiff = {m.name: m for m in stiff_and_flexible[5000.0][1]}
+    system, found = stiff_and_flexible[1.5]
+    names = [m.name for m in found]
+    assert names.count("roll oscillation") + names.count("roll subsidence") == 1, names
+    for name in ("phugoid", "short period", "Dutch roll", "spiral", "roll oscillation"):
+        ref = stiff[name].rigid_motion
+        macs = [_mac(m.rigid_motion, ref) if m.name != "heading" else 0.0 for m in found]
+        best = found[int(np.argmax(macs))]
+        aliases = ("roll oscillation", "roll subsidence") if name.startswith("roll") else (name,)
+        got = next(m for m in found if m.name in aliases)
+        assert got is best, (name, got.eigenvalue, best.eigenvalue)
+        assert max(macs) >= 0.7, (name, max(macs))
+    freqs, phi, sym, m_ss = _in_vacuo(system)
+    first_sym = int(np.flatnonzero(sym > 0.5)[0])
+    q_of = system.blocks["q"]
     for m in found:
-        flight = m.name in ("phugoid", "short period", "Dutch roll", "spiral", "roll subsidence",
-                            "heading", "roll oscillation") or m.name.startswith("aerodynamic lag")
-        if m.name.startswith(("symmetric ", "antisymmetric ")):
-            assert m.rigid_fraction <= 0.5, m.name
-        elif flight:
-            assert m.rigid_fraction > 0.5, m.name
+        if not m.name.startswith(("symmetric ", "antisymmetric ")):
+            continue
+        mac = _structural_mac(m.vector[q_of], phi, m_ss)
+        same = (sym > 0.5) if m.name.startswith("symmetric") else (sym < 0.5)
+        assert mac[same].max() >= 0.5, (m.name, mac)
+        if m.name == "symmetric bending 1st":
+            assert mac[first_sym] >= 0.9, mac
+    assert "symmetric bending 1st" in names

@@ -141,6 +141,10 @@ QUASI_STATIC = 0.1
 WAKE_DRIVEN = 30.0
 #: least rigid-motion correlation (MAC) to carry a flight-mode name
 MIN_FLIGHT_MAC = 0.5
+#: an elastic name needs the elastic energy to be at least twice the rigid one (rigid fraction
+#: below 1/3); a root in between that carries no flight name is one of the wake's lag roots
+#: mixing both (σ = 1.5: −13.3 ± 4.6i, rigid 0.45, correlates < 0.45 with every in-vacuo mode)
+ELASTIC_MAX_RIGID = 1.0 / 3.0
 
 
 class _Energy:
@@ -372,8 +376,8 @@ def modes(
     they are carried from those instead. Then: λ = 0 with pure yaw is the heading; a root
     whose elastic part moves quasi-statically (kinetic/strain energy < QUASI_STATIC) or whose
     bound circulation is wake-driven (> WAKE_DRIVEN times its motion-induced part) is an
-    aerodynamic-lag root; a remaining rigid-dominated one (rigid energy fraction > 1/2) too;
-    an elastic-dominated oscillatory root is (anti)symmetric + its dominant wing shape,
+    aerodynamic-lag root; a remaining one with rigid energy fraction >= ELASTIC_MAX_RIGID
+    (1/3) too; an elastic-dominated oscillatory root is (anti)symmetric + its dominant wing shape,
     numbered by frequency within its class; a real one is "overdamped" + that name."""
     found = _modes_of(system, k, shift)
     for m, f in found:
@@ -393,8 +397,10 @@ def modes(
         if m.name:
             continue
         quasi_static = f["e_kin"] < QUASI_STATIC * f["e_strain"]
-        if quasi_static or f["wake_ratio"] > WAKE_DRIVEN or (
-            system.free_flying and m.rigid_fraction > 0.5
+        if (
+            quasi_static
+            or f["wake_ratio"] > WAKE_DRIVEN
+            or (system.free_flying and m.rigid_fraction >= ELASTIC_MAX_RIGID)
         ):
             m.name = _lag(m) if system.free_flying else "aerodynamic"
             continue
