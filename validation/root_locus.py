@@ -2,10 +2,14 @@
 
 Cases: σ in {1.5, 1.75, 2, 5, 10, 25, 50, 100, 500, 1000, 5000} at pdih = 1/4, and pdih in
 {0, 1/8, 1/4, 3/8, 1/2} at σ = 1.5 and 5000; V = 30 m/s, 16 elements per semi-span, M = 4,
-Δt = 0.05 s, a wake of 20 rows (30 main-wing chords). Each case: trim (the fidelity factory),
-monolithic system about it, the 50 eigenvalues nearest z = 1 by shift-invert, modes named from
-their eigenvectors (flexgym.linear.stability). Writes validation/results/root_locus.json
-and docs/figures/root_locus_sigma.png, root_locus_pdih.png. ``--elements N`` for a quick run.
+Δt = c/(M V) = 1/120 s, a wake of 80 rows (20 main-wing chords): the discretization
+validation/stability_convergence.py finds converged for the named modes (docs/stability.md).
+Each case: trim (the fidelity factory), monolithic system about it, the 50 eigenvalues nearest
+z = 1 by shift-invert, modes named from their eigenvectors (flexgym.linear.stability). Along
+each locus the flight-mode names are carried from the neighbouring case by the correlation of
+the rigid motion (continuity): the σ sweep from σ = 5000 down, the pdih sweeps from pdih = 1/4
+outwards. Writes validation/results/root_locus.json and docs/figures/root_locus_sigma.png,
+root_locus_pdih.png. ``--elements N`` (and ``--dt``, ``--wake-panels``) for a quick run.
 """
 
 from __future__ import annotations
@@ -34,10 +38,11 @@ MARK = {"phugoid": "o", "short period": "s", "Dutch roll": "^", "spiral": "D",
         "roll subsidence": "v", "roll oscillation": "P"}  # fmt: skip
 
 
-def run_case(sigma: float, pdih: float, elements: int, cache: str) -> dict:
+def run_case(sigma: float, pdih: float, args, cache: str, reference=None) -> dict:
     t0 = time.perf_counter()
-    system, modes = hale_stability(sigma, pdih, n_elements_semispan=elements, k=50,
-                                   cache_dir=cache)  # fmt: skip
+    system, modes = hale_stability(sigma, pdih, n_elements_semispan=args.elements, k=50,
+                                   dt=args.dt, wake_panels=args.wake_panels, cache_dir=cache,
+                                   reference=reference)  # fmt: skip
     return {
         "sigma": sigma,
         "pdih": pdih,
@@ -55,7 +60,21 @@ def run_case(sigma: float, pdih: float, elements: int, cache: str) -> dict:
             }
             for m in modes
         ],  # fmt: skip
+        "_modes": modes,
     }
+
+
+def sweep(values, start, run) -> list[dict]:
+    """``run(value, reference)`` over ``values`` (sorted), from ``start`` outwards, each case
+    named by continuity from its neighbour towards ``start``."""
+    values = sorted(values)
+    i0 = values.index(start)
+    out = {start: run(start, None)}
+    for seq in (values[i0 + 1 :], values[:i0][::-1]):
+        prev = out[start]
+        for v in seq:
+            out[v] = prev = run(v, prev["_modes"])
+    return [out[v] for v in values]
 
 
 def _mode(case: dict, name: str) -> dict | None:
@@ -87,16 +106,20 @@ def _locus(ax, cases: list[dict], key: str, names, cmap="viridis", label_fmt="{:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--elements", type=int, default=16)
+    parser.add_argument("--dt", type=float, default=1.0 / 120.0)
+    parser.add_argument("--wake-panels", type=int, default=80)
     provenance.add_dirty_option(parser)
     args = parser.parse_args()
     prov = provenance.start(ROOT, allow_dirty=args.allow_dirty)
     cache = tempfile.mkdtemp(prefix="flexgym-root-locus-")
     t0 = time.perf_counter()
-    by_sigma = [run_case(s, 0.25, args.elements, cache) for s in SIGMAS]
-    by_pdih = {s: [run_case(s, p, args.elements, cache) if p != 0.25 else
-                   next(c for c in by_sigma if c["sigma"] == s) for p in PDIHS]
-               for s in (1.5, 5000.0)}  # fmt: skip
+    by_sigma = sweep(SIGMAS, 5000.0, lambda s, ref: run_case(s, 0.25, args, cache, ref))
+    at_quarter = {c["sigma"]: c for c in by_sigma}
+    by_pdih = {s: sweep(PDIHS, 0.25, lambda p, ref, s=s: at_quarter[s] if p == 0.25 else
+                        run_case(s, p, args, cache, ref)) for s in (1.5, 5000.0)}  # fmt: skip
     total = time.perf_counter() - t0
+    for c in by_sigma + by_pdih[1.5] + by_pdih[5000.0]:
+        c.pop("_modes", None)
 
     fig, ax = plt.subplots(1, 2, figsize=(13, 5))
     _locus(ax[0], by_sigma, "sigma", FLIGHT)
@@ -125,8 +148,9 @@ def main() -> None:
             "speed": 30.0,
             "elements_per_semispan": args.elements,
             "chordwise_panels": 4,
-            "dt": 0.05,
-            "wake_panels": 20,
+            "dt": args.dt,
+            "wake_panels": args.wake_panels,
+            "names": "flight modes carried along each locus by rigid-motion correlation",
             "eigenvalues": 50,
         },  # fmt: skip
         "total_seconds": total,
