@@ -255,6 +255,7 @@ def _stability(args: argparse.Namespace) -> int:
     from flexgym.linear.stability import mode_table, plot_modes
     from flexgym.scenarios.hale import hale_stability
 
+    _stability_discretization(args)
     t0 = time.perf_counter()
     system, modes = hale_stability(
         args.sigma, args.pdih, n_elements_semispan=args.elements, chordwise_panels=args.panels,
@@ -271,6 +272,22 @@ def _stability(args: argparse.Namespace) -> int:
     plot_modes(modes, out, f"HALE σ = {args.sigma:g}, pdih = {args.pdih:g}")
     print(f"eigenvalue plot: {out}")
     return 0
+
+
+#: the stability command's default wake length (main-wing chords)
+STABILITY_WAKE_CHORDS = 20.0
+
+
+def _stability_discretization(args: argparse.Namespace) -> None:
+    """Defaults: Δt = c/(M V) (wake panels as long as the bound ones) and a 20-chord wake, the
+    discretization validation/stability_convergence.py finds converged for the named modes
+    (docs/stability.md, "Discretization")."""
+    from flexgym.aircraft.hale import CHORD
+
+    if args.dt is None:
+        args.dt = CHORD / (args.panels * args.speed)
+    if args.wake_panels is None:
+        args.wake_panels = max(2, round(STABILITY_WAKE_CHORDS * CHORD / (args.speed * args.dt)))
 
 
 #: the flight-dynamics names whose discretization error --convergence reports
@@ -401,8 +418,10 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--speed", type=_positive, default=30.0, help="flight speed (m/s, > 0)")
     _semispan_elements(q, 3, "elements per semi-span (>= 3)")
     q.add_argument("--panels", type=_count(1), default=4, help="chordwise panels M (>= 1)")
-    q.add_argument("--wake-panels", type=_count(2), default=20, help="wake rows (>= 2)")
-    q.add_argument("--dt", type=_positive, default=0.05, help="time step (s, > 0)")
+    q.add_argument("--wake-panels", type=_count(2), default=None,
+                   help="wake rows (>= 2; default: a 20-chord wake)")  # fmt: skip
+    q.add_argument("--dt", type=_positive, default=None,
+                   help="time step (s, > 0; default c/(M V): 1/120 s at M = 4, 30 m/s)")
     q.add_argument("--eigenvalues", type=_count(4), default=50,
                    help="eigenvalues nearest z = 1 (>= 4)")  # fmt: skip
     q.add_argument("--convergence", action="store_true",

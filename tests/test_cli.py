@@ -159,7 +159,7 @@ def test_stability_prints_modes_and_plot(tmp_path, capsys):
     rows are the library's own modes (reference: hale_stability with the same arguments)."""
     from flexgym.scenarios.hale import hale_stability
 
-    args = ["--sigma", "25", "--elements-semispan", "4", "--wake-panels", "8",
+    args = ["--sigma", "25", "--elements-semispan", "4", "--wake-panels", "8", "--dt", "0.05",
             "--eigenvalues", "16"]  # fmt: skip
     assert main(["stability", *args, "--output", str(tmp_path / "st")]) == 0
     text = capsys.readouterr().out
@@ -175,7 +175,7 @@ def test_stability_convergence_prints_the_change_at_half_the_step(tmp_path, caps
     mode's eigenvalue there (reference: hale_stability with those arguments)."""
     from flexgym.scenarios.hale import hale_stability
 
-    args = ["--sigma", "25", "--elements-semispan", "4", "--wake-panels", "8",
+    args = ["--sigma", "25", "--elements-semispan", "4", "--wake-panels", "8", "--dt", "0.05",
             "--eigenvalues", "16"]  # fmt: skip
     assert main(["stability", *args, "--convergence", "--output", str(tmp_path / "st")]) == 0
     text = capsys.readouterr().out
