@@ -10,24 +10,19 @@ aeroelastic region (z close to 1) are found by shift-invert Arnoldi on the spars
 continuous time by λ = ln(z)/Δt (principal branch: exact for |Im λ| Δt < π), with frequency
 ω = |Im λ| and damping ratio ζ = −Re λ / |λ|.
 
-Modes are named from their eigenvectors, not their frequencies:
+Modes are named from their eigenvectors, not their frequencies (docs/stability.md, "Mode
+names", has the rules and the tests against independent classifications):
 
-* rigid-body participation: attitude Θ times the semi-span and the translation δv/λ of A
-  against the largest elastic nodal translation; a mode whose rigid fraction
-  d_rig / (d_rig + d_el) exceeds one half is a flight-dynamics mode (on the very flexible wing,
-  σ = 1.5, the roll subsidence carries as much wing bending as rigid roll: fraction 0.56);
-* symmetry under the reflection y -> −y: longitudinal (δu, δw, θ; symmetric wing motion) or
-  lateral (δv, φ, ψ; antisymmetric wing motion);
-* flight-dynamics modes: longitudinal oscillatory -> phugoid when the speed change dominates
-  the normal velocity, else short period; lateral oscillatory -> Dutch roll when the sideslip
-  |δv|/V exceeds the roll helix angle |p| b/(2V), else a roll oscillation (roll coupled with
-  wing bending); lateral
-  real -> heading (λ = 0, pure ψ), spiral (heading change larger than the bank) or roll
-  subsidence (roll rate larger than yaw rate); each name goes to the least damped mode of its
-  class, the other members being the wake's aerodynamic-lag modes;
-* elastic modes: (anti)symmetric + dominant wing shape (out-of-plane bending, in-plane bending,
-  torsion), numbered by frequency within their class; modes whose structural motion is
-  negligible against their circulation are "aerodynamic".
+* shares: the rigid and elastic energies (the mean-axes momentum's kinetic energy against the
+  elastic kinetic and strain energy, joules), the elastic part's kinetic/strain ratio
+  (quasi-static or vibrating), the bound circulation's wake-induced part against its
+  motion-induced part, the symmetry under y -> −y;
+* flight modes: seeded on the same linearization frozen in its trimmed shape (the rigid
+  aircraft's rules there), carried to the roots whose rigid motion correlates best (MAC) —
+  or, along a root locus, carried from the neighbouring case (``reference``);
+* the rest: aerodynamic lag (quasi-static structure, wake-driven circulation, or neither rigid
+  nor elastic energy dominating 2:1), else elastic: (anti)symmetric + the dominant wing shape,
+  numbered by |λ| within its class ("overdamped" when real).
 """
 
 from __future__ import annotations
