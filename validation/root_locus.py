@@ -103,13 +103,45 @@ def _locus(ax, cases: list[dict], key: str, names, cmap="viridis", label_fmt="{:
     cb.set_label(key)
 
 
+def _lam(m: dict | None, digits: int = 3) -> str:
+    if m is None:
+        return "—"
+    if m["im"] == 0.0:
+        return f"{m['re']:+.{digits + 1}f}"
+    return f"{m['re']:+.{digits}f} ± {m['im']:.3f}i"
+
+
+def tables(summary: dict) -> str:
+    """The docs/stability.md tables of a stored results file (``--tables``)."""
+    names = ("phugoid", "short period", "Dutch roll", "spiral")
+    out = ["| σ (pdih 1/4) | " + " | ".join(names) + " | roll |", "|---" * 6 + "|"]
+    for c in summary["sigma_sweep"]:
+        roll = _mode(c, "roll oscillation") or _mode(c, "roll subsidence")
+        out.append(f"| {c['sigma']:g} | " + " | ".join(_lam(_mode(c, n), 4 if n == "phugoid"
+                   else 3) for n in names) + f" | {_lam(roll)} |")  # fmt: skip
+    out += ["", "| pdih | σ = 5000: Dutch roll / spiral / phugoid | "
+            "σ = 1.5: Dutch roll / spiral / phugoid |", "|---|---|---|"]  # fmt: skip
+    sweeps = summary["pdih_sweep"]
+    for a, b in zip(sweeps["sigma=5000"], sweeps["sigma=1.5"], strict=True):
+        trio = ("Dutch roll", "spiral", "phugoid")
+        cells = [" / ".join(_lam(_mode(c, n), 4 if n == "phugoid" else 3) for n in trio)
+                 for c in (a, b)]  # fmt: skip
+        out.append(f"| {a['pdih']:g} | {cells[0]} | {cells[1]} |")
+    return "\n".join(out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--tables", action="store_true",
+                        help="print the docs' tables from the stored results; run nothing")
     parser.add_argument("--elements", type=int, default=16)
     parser.add_argument("--dt", type=float, default=1.0 / 120.0)
     parser.add_argument("--wake-panels", type=int, default=80)
     provenance.add_dirty_option(parser)
     args = parser.parse_args()
+    if args.tables:
+        print(tables(json.loads((ROOT / "validation/results/root_locus.json").read_text())))
+        return
     prov = provenance.start(ROOT, allow_dirty=args.allow_dirty)
     cache = tempfile.mkdtemp(prefix="flexgym-root-locus-")
     t0 = time.perf_counter()
