@@ -79,12 +79,66 @@ def change(a: dict, b: dict) -> dict:
     return out
 
 
+def _lam(m: dict | None) -> str:
+    if m is None:
+        return "—"
+    if m["im"] == 0.0:
+        return f"{m['re']:+.4f}"
+    return f"{m['re']:+.4f} ± {m['im']:.4f}i"
+
+
+def tables(summary: dict) -> str:
+    """The docs/stability.md tables of a stored results file (``--tables``)."""
+    out = []
+    for key, ts in summary["time_step"].items():
+        out += [f"{key}: Δt (wake rows, chords) | " + " | ".join(NAMED[:4]) + " | roll |",
+                "|---" * 6 + "|"]  # fmt: skip
+        for r in ts["runs"]:
+            m = r["modes"]
+            roll = m.get("roll oscillation") or m.get("roll subsidence")
+            cells = " | ".join(_lam(m.get(n)) for n in NAMED[:4])
+            out.append(f"| {r['dt']:.4g} s ({r['wake_rows']}, {r['wake_chords']:g}) | {cells} | "
+                       f"{_lam(roll)} |")  # fmt: skip
+        out.append("")
+        rows = ts["change_against_dt_1/120_30_chords"] + [ts["wake_20_against_30_chords"]]
+        labels = [f"Δt = {r['dt']:.4g} s" for r in ts["runs"][:-2]] + ["20-chord wake"]
+        out += [f"{key}: change of λ (of ζ) against Δt = 1/120 s, 30 chords | "
+                + " | ".join(NAMED[:4]) + " | roll |", "|---" * 6 + "|"]  # fmt: skip
+        for label, ch in zip(labels, rows, strict=True):
+            roll = ch.get("roll oscillation") or ch.get("roll subsidence")
+            cells = [ch.get(n) for n in NAMED[:4]] + [roll]
+            out.append(f"| {label} | " + " | ".join(
+                "—" if c is None else f"{c['eigenvalue']:.2%} ({c['damping']:.2%})"
+                for c in cells) + " |")  # fmt: skip
+        out.append("")
+    for key, lat in summary["empennage_lattice"].items():
+        out += [f"{key}: empennage (baseline {lat['baseline']}), change of λ (of ζ) | "
+                "Dutch roll | spiral | roll |", "|---|---|---|---|"]  # fmt: skip
+        for label, v in lat.items():
+            if label == "baseline":
+                continue
+            ch = v["change_against_baseline"]
+            roll = ch.get("roll oscillation") or ch.get("roll subsidence")
+            cells = [ch.get("Dutch roll"), ch.get("spiral"), roll]
+            out.append(f"| {label} | " + " | ".join(
+                "—" if c is None else f"{c['eigenvalue']:.2%} ({c['damping']:.2%})"
+                for c in cells) + " |")  # fmt: skip
+        out.append("")
+    return "\n".join(out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--tables", action="store_true",
+                        help="print the docs' tables from the stored results; run nothing")
     parser.add_argument("--elements", type=int, default=16)
     parser.add_argument("--sigmas", type=float, nargs="+", default=[25.0, 1.5])
     provenance.add_dirty_option(parser)
     args = parser.parse_args()
+    if args.tables:
+        path = ROOT / "validation/results/stability_convergence.json"
+        print(tables(json.loads(path.read_text())))
+        return
     prov = provenance.start(ROOT, allow_dirty=args.allow_dirty)
     t0 = time.perf_counter()
     time_step, lattice = {}, {}
