@@ -72,3 +72,55 @@ def test_workers_reproduce_the_serial_analysis_in_case_order(tmp_path):
 def test_bad_cases_are_refused_by_name(cases, kwargs, match):
     with pytest.raises(ValueError, match=match):
         root_locus(cases, **kwargs)
+
+
+@pytest.mark.slow
+def test_committed_root_locus_replays(tmp_path):
+    """validation/results/root_locus.json against a rerun of the σ sweep's seed case (σ = 5000,
+    pdih = 1/4, named without a reference, as the script does) at the JSON's own settings: the
+    same flight-mode names, their eigenvalues to 1e-5 relative (atol 1e-8 for the spiral near
+    0; reference: the committed file; tolerance: the round-off spread between processes of the
+    module docstring, 9e-6 for the worst-conditioned roots)."""
+    import json
+    from pathlib import Path
+
+    data = json.loads(
+        (Path(__file__).resolve().parents[1] / "validation/results/root_locus.json").read_text()
+    )
+    st = data["settings"]
+    case = next(c for c in data["sigma_sweep"] if c["sigma"] == 5000.0)
+    _, found = hale_stability(5000.0, 0.25, n_elements_semispan=st["elements_per_semispan"],
+                              chordwise_panels=st["chordwise_panels"], dt=st["dt"],
+                              wake_panels=st["wake_panels"], k=st["eigenvalues"],
+                              cache_dir=tmp_path)  # fmt: skip
+    flight = ("phugoid", "short period", "Dutch roll", "spiral", "roll oscillation",
+              "roll subsidence", "heading")  # fmt: skip
+    stored = {m["name"]: complex(m["re"], m["im"]) for m in case["modes"] if m["name"] in flight}
+    got = {m.name: m.eigenvalue for m in found if m.name in flight}
+    assert set(got) == set(stored)
+    for name, lam in stored.items():
+        assert abs(got[name] - lam) <= 1e-8 + 1e-5 * abs(lam), (name, got[name], lam)
+
+
+@pytest.mark.slow
+def test_names_carried_along_a_sigma_locus_match_the_standalone_names(tmp_path):
+    """Continuity along a locus (σ = 5000 -> 25 -> 5 -> 1.5, each case named from the previous
+    one by rigid-motion correlation, as validation/root_locus.py does) against each case's
+    standalone names (seeded on its own frozen-shape system: another route to the same names).
+    Reference: the standalone names; tolerance: the same roots exactly (the same eigenpairs).
+    The short period must follow one branch: from −3.1 ± 1.9i to −1.8 ± 1.2i (4 elements)."""
+    from flexgym.linear.stability import modes
+
+    flight = ("phugoid", "short period", "Dutch roll", "spiral", "roll oscillation",
+              "roll subsidence")  # fmt: skip
+    previous = None
+    for sigma in (5000.0, 25.0, 5.0, 1.5):
+        system, alone = hale_stability(sigma, 0.25, cache_dir=tmp_path, n_elements_semispan=4,
+                                       k=50)  # fmt: skip
+        carried = alone if previous is None else modes(system, k=50, reference=previous)
+        a = {m.name: m.eigenvalue for m in alone if m.name in flight}
+        c = {m.name: m.eigenvalue for m in carried if m.name in flight}
+        assert a == c, (sigma, a, c)
+        previous = carried
+    short = c["short period"]
+    assert -2.5 < short.real < -1.2 and 0.8 < short.imag < 1.6, short
