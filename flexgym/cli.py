@@ -274,12 +274,13 @@ def _stability(args: argparse.Namespace) -> int:
     return 0
 
 
-#: the stability command's default wake length (main-wing chords)
-STABILITY_WAKE_CHORDS = 20.0
+#: the stability command's default wake length (main-wing chords): 20 moves the short period
+#: and the roll by 10-15 % against 30 (validation/stability_convergence.py)
+STABILITY_WAKE_CHORDS = 30.0
 
 
 def _stability_discretization(args: argparse.Namespace) -> None:
-    """Defaults: Δt = c/(M V) (wake panels as long as the bound ones) and a 20-chord wake, the
+    """Defaults: Δt = c/(M V) (wake panels as long as the bound ones) and a 30-chord wake, the
     discretization validation/stability_convergence.py finds converged for the named modes
     (docs/stability.md, "Discretization")."""
     from flexgym.aircraft.hale import CHORD
@@ -419,7 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
     _semispan_elements(q, 3, "elements per semi-span (>= 3)")
     q.add_argument("--panels", type=_count(1), default=4, help="chordwise panels M (>= 1)")
     q.add_argument("--wake-panels", type=_count(2), default=None,
-                   help="wake rows (>= 2; default: a 20-chord wake)")  # fmt: skip
+                   help="wake rows (>= 2; default: a 30-chord wake)")  # fmt: skip
     q.add_argument("--dt", type=_positive, default=None,
                    help="time step (s, > 0; default c/(M V): 1/120 s at M = 4, 30 m/s)")
     q.add_argument("--eigenvalues", type=_count(4), default=50,

@@ -235,8 +235,8 @@ def test_flexible_aircraft_names_match_the_stiff_aircraft_and_the_in_vacuo_modes
 
 
 def test_stability_command_defaults_to_the_converged_discretization():
-    """``flexgym stability`` without --dt/--wake-panels: Δt = c/(M V) and a 20-chord wake
-    (reference: the discretization docs/stability.md finds converged, 1/120 s and 80 rows at
+    """``flexgym stability`` without --dt/--wake-panels: Δt = c/(M V) and a 30-chord wake
+    (reference: the discretization docs/stability.md finds converged, 1/120 s and 120 rows at
     M = 4, 30 m/s); given values are kept."""
     import argparse
 
@@ -244,7 +244,7 @@ def test_stability_command_defaults_to_the_converged_discretization():
 
     args = argparse.Namespace(dt=None, wake_panels=None, panels=4, speed=30.0)
     _stability_discretization(args)
-    assert args.dt == pytest.approx(1 / 120) and args.wake_panels == 80
+    assert args.dt == pytest.approx(1 / 120) and args.wake_panels == 120
     args = argparse.Namespace(dt=0.05, wake_panels=None, panels=8, speed=30.0)
     _stability_discretization(args)
-    assert args.dt == 0.05 and args.wake_panels == 13  # round(20 / (30 * 0.05))
+    assert args.dt == 0.05 and args.wake_panels == 20  # 30 chords / (30 m/s × 0.05 s)

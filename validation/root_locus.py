@@ -2,7 +2,7 @@
 
 Cases: σ in {1.5, 1.75, 2, 5, 10, 25, 50, 100, 500, 1000, 5000} at pdih = 1/4, and pdih in
 {0, 1/8, 1/4, 3/8, 1/2} at σ = 1.5 and 5000; V = 30 m/s, 16 elements per semi-span, M = 4,
-Δt = c/(M V) = 1/120 s, a wake of 80 rows (20 main-wing chords): the discretization
+Δt = c/(M V) = 1/120 s, a wake of 120 rows (30 main-wing chords): the discretization
 validation/stability_convergence.py finds converged for the named modes (docs/stability.md).
 Each case: trim (the fidelity factory), monolithic system about it, the 50 eigenvalues nearest
 z = 1 by shift-invert, modes named from their eigenvectors (flexgym.linear.stability). Along
@@ -136,7 +136,7 @@ def main() -> None:
                         help="print the docs' tables from the stored results; run nothing")
     parser.add_argument("--elements", type=int, default=16)
     parser.add_argument("--dt", type=float, default=1.0 / 120.0)
-    parser.add_argument("--wake-panels", type=int, default=80)
+    parser.add_argument("--wake-panels", type=int, default=120)
     provenance.add_dirty_option(parser)
     args = parser.parse_args()
     if args.tables:
