@@ -248,3 +248,26 @@ def test_stability_command_defaults_to_the_converged_discretization():
     args = argparse.Namespace(dt=0.05, wake_panels=None, panels=8, speed=30.0)
     _stability_discretization(args)
     assert args.dt == 0.05 and args.wake_panels == 20  # 30 chords / (30 m/s × 0.05 s)
+
+
+@pytest.mark.slow
+def test_committed_convergence_study_replays(tmp_path):
+    """validation/results/stability_convergence.json against a rerun of its cheapest case
+    (σ = 1.5, Δt = 0.05 s, 20 rows, 16 elements): the same named modes, eigenvalues to 1e-5
+    relative (reference: the committed file; tolerance: the round-off spread between processes,
+    tests/test_root_locus.py's docstring, 9e-6 for the worst-conditioned roots)."""
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "validation/results/stability_convergence.json"
+    data = json.loads(path.read_text())
+    run = data["time_step"]["sigma=1.5"]["runs"][0]
+    assert (run["dt"], run["wake_rows"], run["lattice"]) == (0.05, 20, {})
+    elements = data["settings"]["elements_per_semispan"]
+    _, found = hale_stability(1.5, 0.25, n_elements_semispan=elements, dt=run["dt"],
+                              wake_panels=run["wake_rows"], k=50, cache_dir=tmp_path)  # fmt: skip
+    got = {m.name: m.eigenvalue for m in found if m.name in run["modes"]}
+    assert set(got) == set(run["modes"])
+    for name, m in run["modes"].items():
+        lam = complex(m["re"], m["im"])
+        assert abs(got[name] - lam) <= 1e-8 + 1e-5 * abs(lam), (name, got[name], lam)
