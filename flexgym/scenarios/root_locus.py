@@ -6,6 +6,9 @@ locus scales with the cores: one case per process at a time, one BLAS and one nu
 process (two threads per case on two cores measured no faster, ``benchmarks/bench_threads.py``).
 Trims go through the fidelity factory's cache, whose writes are atomic, so concurrent workers
 share it safely. Results come back in the order of the cases, whatever order they finish in.
+Each case is named on its own (the frozen-shape seed of :func:`flexgym.linear.stability.modes`);
+carrying names along a locus by continuity needs the cases in sequence
+(``hale_stability(..., reference=previous)``, as validation/root_locus.py does).
 """
 
 from __future__ import annotations
