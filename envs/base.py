@@ -33,6 +33,9 @@ from flexgym.scenarios.hale import SOFTEST_TRIMMED_SIGMA, build_simulation
 #: the task versions: v0 (the first release: nonlinear UVLM by default, its level tables) and
 #: v1 (the fast fidelity by default, levels placed by the fidelity-gap map: docs/fidelity_gap.md)
 VERSIONS = (0, 1)
+#: ``difficulty=MIXED``: every episode's level drawn uniformly from the task's table at reset
+#: (training over the whole range; ``info["difficulty"]`` names the level flown)
+MIXED = "mixed"
 #: the aerodynamics an env flies when none is named (v1: the balanced-truncated Eq. 14 model)
 DEFAULT_AERO = "reduced"
 #: the gust preview's look-ahead distances (m ahead of the wing root along the flight track)
@@ -150,8 +153,8 @@ class FlexibleAircraftEnv(gym.Env):
         if version not in self.levels:
             raise ValueError(f"version must be one of {sorted(self.levels)} for "
                              f"{type(self).__name__}, got {version!r}")  # fmt: skip
-        if difficulty not in self.levels[version]:
-            raise ValueError(f"difficulty must be one of {list(self.levels[version])} for "
+        if difficulty != MIXED and difficulty not in self.levels[version]:
+            raise ValueError(f"difficulty must be one of {[*self.levels[version], MIXED]} for "
                              f"{type(self).__name__}-v{version}, got {difficulty!r}")  # fmt: skip
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -173,8 +176,11 @@ class FlexibleAircraftEnv(gym.Env):
         self.structure, self.aero = structure, aero
         self.sigma, self.pdih, self.difficulty = float(sigma), float(pdih), difficulty
         self.version = int(version)
-        #: the level's settings (``levels[version][difficulty]``)
-        self.level = self.levels[self.version][difficulty]
+        #: the level's settings (``levels[version][difficulty]``; with ``difficulty="mixed"``
+        #: the episode's level, drawn at each reset, named by ``self.episode_difficulty``)
+        self.episode_difficulty = next(iter(self.levels[self.version])) if (
+            difficulty == MIXED) else difficulty
+        self.level = self.levels[self.version][self.episode_difficulty]
         self.dt, self.action_repeat = float(dt), int(repeat)
         self.render_mode = render_mode
         self.limits = limits or FlightLimits()
@@ -202,6 +208,10 @@ class FlexibleAircraftEnv(gym.Env):
                 payload_mass=PAYLOAD * v.payload,
             )  # fmt: skip
             self._flights[v] = (sim, sim.reset())
+        #: with ``randomize``: the aircraft every episode flies instead of the drawn one (set by
+        #: the native vector env, whose sub-env flies one batch); the draw is still made, so a
+        #: seed gives the same start whatever the aircraft
+        self.fixed_variant: AircraftVariant | None = None
         self.use_variant(self.variants[0])
         n = len(self.actuators)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
@@ -303,7 +313,12 @@ class FlexibleAircraftEnv(gym.Env):
         options = self._check_options(options)  # before anything changes
         super().reset(seed=seed)
         if len(self.variants) > 1:  # the episode's aircraft, drawn first: a seed fixes all
-            self.use_variant(self.variants[int(self.np_random.integers(len(self.variants)))])
+            drawn = self.variants[int(self.np_random.integers(len(self.variants)))]
+            self.use_variant(self.fixed_variant or drawn)
+        if self.difficulty == MIXED:  # then the episode's level, uniformly over the table
+            names = list(self.levels[self.version])
+            self.episode_difficulty = names[int(self.np_random.integers(len(names)))]
+            self.level = self.levels[self.version][self.episode_difficulty]
         start = self._sample_start(options)
         self._deflection = self._trim_surface.copy()
         self._previous_action = np.zeros(len(self.actuators))
@@ -421,6 +436,7 @@ class FlexibleAircraftEnv(gym.Env):
             "altitude_change": -float(out.position_g[2]),
             "coupling_converged": out.coupling_converged,
             **({"aircraft": self.aircraft_parameters()} if self.randomize else {}),
+            **({"difficulty": self.episode_difficulty} if self.difficulty == MIXED else {}),
             "deflections": dict(controls, **({"thrust": thrust} if thrust is not None else {})),
         }
 

@@ -8,6 +8,12 @@ single env object (its actuators, starts, observation, reward, termination and i
 whose simulation is one member of the batch; so the results are those of N single envs with
 the same seeds and actions, step for step (tests/test_vector_env.py).
 
+With ``randomize="train"`` (or ``"test"``) there is one batch per aircraft of the set, and
+sub-env i flies ``variants[i % len(variants)]`` in every episode (the single env draws one per
+reset): over the N sub-envs every aircraft is flown equally often, and sub-env i is step for
+step the single env with the same seed whenever that env's draw gives the same aircraft (the
+draw is made either way, so the starts agree).
+
 Gymnasium 1.x conventions, as ``SyncVectorEnv``: autoreset mode NEXT_STEP (``metadata
 ["autoreset_mode"]``: the step after a sub-env ends resets it, returns its first observation,
 reward 0 and terminated = truncated = False, and ignores its action); ``reset(seed=s)`` seeds
@@ -37,7 +43,8 @@ BATCHED_AERO = ("linear", "reduced")
 
 
 class FlexibleAircraftVectorEnv(VectorEnv):
-    """N sub-environments of one flexgym task on one batched Eq. 14 simulation."""
+    """N sub-environments of one flexgym task on one batched Eq. 14 simulation (one per aircraft
+    with ``randomize``: sub-env i flies ``variants[i % len(variants)]`` in every episode)."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
@@ -58,18 +65,26 @@ class FlexibleAircraftVectorEnv(VectorEnv):
                 f"for aero={aero!r} use gym.make_vec({env_id!r}, num_envs={num_envs}, "
                 'vectorization_mode="sync") (or "async")'
             )
-        if env_kwargs.get("randomize") is not None:
-            raise ValueError(
-                "the batched vector env flies one aircraft: for randomize= use "
-                f'gym.make_vec({env_id!r}, num_envs={num_envs}, vectorization_mode="sync") '
-                '(or "async")'
-            )
         if env_kwargs.get("render_mode") is not None:
             raise ValueError(
                 'the batched vector env does not render: use vectorization_mode="sync"'
             )
         template = env_class(**env_kwargs)
-        self.batch = BatchedFlight.from_simulation(template.sim, int(num_envs))
+        variants = template.variants
+        if len(variants) > int(num_envs):
+            raise ValueError(f"randomize={template.randomize!r} has {len(variants)} aircraft: "
+                             f"num_envs must be >= {len(variants)}, got {num_envs}")  # fmt: skip
+        # one batch per aircraft (a batch shares one linear model); with randomize, sub-env i
+        # flies variants[i % len(variants)] in every episode, not one drawn per reset
+        #: (batch, index in it) of each sub-env
+        self.member_of = [(i % len(variants), i // len(variants)) for i in range(int(num_envs))]
+        self.batches = [
+            BatchedFlight.from_simulation(template._flights[v][0],
+                                          sum(1 for g, _ in self.member_of if g == k))
+            for k, v in enumerate(variants)
+        ]  # fmt: skip
+        self._groups = [[(i, j) for i, (k, j) in enumerate(self.member_of) if k == g]
+                        for g in range(len(variants))]  # fmt: skip
         spec = gym.spec(env_id)
         if max_episode_steps is not None:
             spec = dataclasses.replace(spec, max_episode_steps=int(max_episode_steps))
@@ -81,7 +96,12 @@ class FlexibleAircraftVectorEnv(VectorEnv):
         self.envs = []
         for i in range(int(num_envs)):
             env = copy.copy(template)  # the task's own code and settings; its own state below
-            env.sim = MemberFlight(self.batch, i)
+            g, j = self.member_of[i]
+            variant = variants[g]
+            env._flights = {variant: (MemberFlight(self.batches[g], j),
+                                      template._flights[variant][1])}  # fmt: skip
+            env.fixed_variant = variant  # its aircraft for the whole run
+            env.use_variant(variant)
             env._np_random, env._np_random_seed = None, None
             env.spec = member_spec
             if isinstance(getattr(env, "_open_loop_cache", None), dict):
@@ -153,27 +173,32 @@ class FlexibleAircraftVectorEnv(VectorEnv):
         return self._obs.copy(), rewards, terminated, truncated, infos
 
     def _sim_step(self, running: np.ndarray, acts: dict) -> None:
-        """One simulation step of the ``running`` sub-envs (their actuators, then the batch)."""
-        b = self.batch
-        controls: dict[str, np.ndarray] = {}
-        thrust = None
-        for i in np.flatnonzero(running):
-            ctrl, thr = self.envs[i].actuator_inputs(acts[i])
-            for name, value in ctrl.items():
-                if name not in controls:
-                    controls[name] = b.delta[:, b._ctrl_index[name]].copy()
-                controls[name][i] = value
-            if thr is not None:
-                thrust = b.thrust.copy() if thrust is None else thrust
-                thrust[i] = thr
-        b.step(controls, thrust, running)
-        for i in np.flatnonzero(running):
-            if b.diverged[i]:  # the single env's message for the same failure
-                done = self.envs[i].record_sim_step(None, f"ConvergenceError: {b.failures[i]}")
-            else:
-                done = self.envs[i].record_sim_step(outputs_from_row(b.rows[i]))
-            if done:
-                running[i] = False
+        """One simulation step of the ``running`` sub-envs (their actuators, then each batch)."""
+        for g, b in enumerate(self.batches):
+            members = [(i, j) for i, j in self._groups[g] if running[i]]
+            if not members:
+                continue
+            active = np.zeros(b.n, bool)
+            controls: dict[str, np.ndarray] = {}
+            thrust = None
+            for i, j in members:
+                active[j] = True
+                ctrl, thr = self.envs[i].actuator_inputs(acts[i])
+                for name, value in ctrl.items():
+                    if name not in controls:
+                        controls[name] = b.delta[:, b._ctrl_index[name]].copy()
+                    controls[name][j] = value
+                if thr is not None:
+                    thrust = b.thrust.copy() if thrust is None else thrust
+                    thrust[j] = thr
+            b.step(controls, thrust, active)
+            for i, j in members:
+                if b.diverged[j]:  # the single env's message for the same failure
+                    done = self.envs[i].record_sim_step(None, f"ConvergenceError: {b.failures[j]}")
+                else:
+                    done = self.envs[i].record_sim_step(outputs_from_row(b.rows[j]))
+                if done:
+                    running[i] = False
 
     @property
     def np_random_seed(self) -> tuple:

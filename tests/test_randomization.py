@@ -104,7 +104,70 @@ def test_bad_randomization_is_refused_before_any_trim(cache, kwargs, match):
         gym.make("flexgym/RollRecovery-v1", cache_dir=cache, **{**KW, **kwargs})
 
 
-def test_the_native_vector_env_refuses_randomize_and_names_the_alternative(cache):
-    with pytest.raises(ValueError, match='vectorization_mode="sync"'):
+def test_the_native_vector_env_flies_each_aircraft_as_the_single_env_does(cache, train_env):
+    """Verification: with randomize, sub-env i of the native vector env flies
+    TRAINING_VARIANTS[i % 9] in every episode, and step for step as the single env with the same
+    seed wherever that env drew the same aircraft (same start, observations and rewards to
+    1e-9: one batch per aircraft, the same Eq. 14 model)."""
+    n = len(TRAINING_VARIANTS) + 2  # sub-envs 0 and 9, 1 and 10 share an aircraft
+    venv = gym.make_vec("flexgym/RollRecovery-v1", num_envs=n,
+                        vectorization_mode="vector_entry_point", randomize="train",
+                        cache_dir=cache, **KW)  # fmt: skip
+    single = train_env.unwrapped
+    assert [venv.unwrapped.envs[i].variant for i in range(n)] == [
+        TRAINING_VARIANTS[i % len(TRAINING_VARIANTS)] for i in range(n)]
+    # seeds whose single-env draw gives sub-env i's aircraft
+    seeds = []
+    for i in range(n):
+        s = 100 * i
+        while True:
+            single.reset(seed=s)
+            if single.variant == TRAINING_VARIANTS[i % len(TRAINING_VARIANTS)]:
+                break
+            s += 1
+        seeds.append(s)
+    obs, info = venv.reset(seed=seeds)
+    np.testing.assert_allclose(info["aircraft"]["airspeed"],
+                               [30.0 * TRAINING_VARIANTS[i % 9].airspeed for i in range(n)])
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-1, 1, (25, n, venv.single_action_space.shape[0]))
+    flown = [obs]
+    rewards = []
+    for a in actions:
+        obs, r, *_ = venv.step(a)
+        flown.append(obs)
+        rewards.append(r)
+    for i in (0, 4, 9, 10):  # the nominal aircraft twice, a dihedral variant, sigma x 0.85 twice
+        o, _ = train_env.reset(seed=seeds[i])
+        assert train_env.unwrapped.variant == venv.unwrapped.envs[i].variant
+        np.testing.assert_allclose(o, flown[0][i], atol=1e-9)
+        for k, a in enumerate(actions):
+            o, r, *_ = train_env.step(a[i])
+            np.testing.assert_allclose(o, flown[k + 1][i], rtol=1e-7, atol=1e-9)
+            assert r == pytest.approx(rewards[k][i], rel=1e-7, abs=1e-9)
+    venv.close()
+
+
+def test_the_native_vector_env_needs_a_sub_env_per_aircraft(cache):
+    with pytest.raises(ValueError, match="has 9 aircraft: num_envs must be >= 9"):
         gym.make_vec("flexgym/RollRecovery-v1", num_envs=2, vectorization_mode="vector_entry_point",
                      randomize="train", cache_dir=cache, **KW)  # fmt: skip
+
+
+def test_mixed_difficulty_draws_every_level_and_flies_its_table(cache):
+    """difficulty="mixed": each episode's level drawn uniformly from the v1 table at reset and
+    named in info; the start lies in that level's documented bank range (envs/roll_recovery.py)."""
+    env = gym.make("flexgym/RollRecovery-v1", difficulty="mixed", cache_dir=cache, **KW)
+    seen = {}
+    for seed in range(30):
+        _, info = env.reset(seed=seed)
+        level = info["difficulty"]
+        lo, hi = STARTS_V1[level]["bank"]
+        assert lo - 1e-9 <= abs(info["roll_deg"]) <= hi + 1e-9
+        assert env.unwrapped.level is STARTS_V1[level]
+        seen[level] = seen.get(level, 0) + 1
+    assert set(seen) == set(STARTS_V1) and min(seen.values()) >= 5  # uniform: 10 each expected
+    _, a = env.reset(seed=7)
+    _, b = env.reset(seed=7)
+    assert a["difficulty"] == b["difficulty"] and a["roll_deg"] == b["roll_deg"]
+    env.close()

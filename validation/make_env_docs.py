@@ -59,7 +59,7 @@ obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 | `pdih` | 0.25 | fraction of the semi-span in the 20° dihedral outer member, in [0, 1/2] |
 | `dt` | per task | simulation step (s), in (0, 0.1] |
 | `action_repeat` | per task | simulation steps per agent step |
-| `difficulty` | `"medium"` | a level of the task's table (`easy` / `medium` / `hard`): initial conditions, disturbances, sensor noise |
+| `difficulty` | `"medium"` | a level of the task's table (`easy` / `medium` / `hard`): initial conditions, disturbances, sensor noise; `"mixed"`: each episode's level drawn uniformly at reset (`info["difficulty"]` names it), to train over the whole range |
 | `version` | set by the id | the task version whose level table is used (0 or 1); `gym.make` sets it from the id |
 | `max_episode_steps` | per id | agent steps before truncation (Gymnasium's TimeLimit) |
 | `render_mode` | None | `"rgb_array"`: the deformed aircraft from behind and from the side, with the roll trace |
@@ -88,7 +88,10 @@ are relative to the env's `sigma` and `pdih` (nominal: σ = 1.5, pdih = 0.25, 50
 The variants are a finite set, not a continuum, because each one is its own trim, modes and
 (reduced) linear model: about 1-3 minutes to build at the reference mesh on first use, all of
 them at `gym.make`, then loaded from the cache in about a second each. The native vector env
-flies one aircraft and refuses `randomize` (use `vectorization_mode="sync"` or `"async"`).
+(`vectorization_mode="vector_entry_point"`) flies one batch per aircraft: sub-env i flies
+variant i mod (number of variants) in every episode instead of a draw per reset (the draw is
+still made, so its starts are those of the single env with the same seed), which covers the
+variants equally over the sub-envs; it needs at least one sub-env per variant.
 
 ## Normalized scores (v1)
 
