@@ -73,14 +73,23 @@ class RLPolicy:
     """A shipped SB3 policy: observations normalized with the training run's frozen statistics,
     deterministic actions."""
 
-    def __init__(self, run_dir: str | Path) -> None:
+    def __init__(self, run_dir: str | Path, checkpoint: str = "best") -> None:
+        """``checkpoint``: "best" (the validation-selected one, ``run_dir/best``, where the run
+        has it; runs trained before the validation protocol have only their last) or "last"."""
         import stable_baselines3 as sb3
 
+        if checkpoint not in ("best", "last"):
+            raise ValueError(f"checkpoint must be 'best' or 'last', got {checkpoint!r}")
         run_dir = Path(run_dir)
         self.config = json.loads((run_dir / "config.json").read_text())
         cls = getattr(sb3, self.config["algo"].upper())
-        self.model = cls.load(run_dir / "model.zip", device="cpu")
-        stats = run_dir / "vecnormalize.pkl"
+        best = run_dir / "best" / "best_model.zip"
+        #: which checkpoint is flown: "best" (validation-selected) or "last"
+        self.checkpoint = "best" if checkpoint == "best" and best.exists() else "last"
+        folder = run_dir / "best" if self.checkpoint == "best" else run_dir
+        self.model = cls.load(best if self.checkpoint == "best" else run_dir / "model.zip",
+                              device="cpu")  # fmt: skip
+        stats = folder / "vecnormalize.pkl"
         self.normalizer = None
         if stats.exists():
             with open(stats, "rb") as f:

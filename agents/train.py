@@ -33,6 +33,62 @@ HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac")
 
 
+#: validation episodes (checkpoint selection) use seeds VALIDATION_SEED + k, the same at every
+#: evaluation of every run; training sub-envs start from seeds seed + i (i < n_envs, seed < 100)
+#: and the evaluation (agents.study.EVAL_SEED) from 1000 + k
+VALIDATION_SEED = 10_000
+#: the folder of a run holding its validation-selected checkpoint (best_model.zip and the
+#: VecNormalize statistics it was validated with)
+BEST = "best"
+
+
+def _validation_classes():
+    """ValidationCallback and SaveNormalization (built on first use: SB3 imports torch)."""
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+    class ValidationCallback(EvalCallback):
+        """EvalCallback scoring every checkpoint on the same validation episodes: the eval env
+        is re-seeded with ``validation_seed`` before each evaluation."""
+
+        def __init__(self, eval_env, validation_seed: int, **kwargs) -> None:
+            super().__init__(eval_env, **kwargs)
+            self.validation_seed = int(validation_seed)
+            self.best_step: int | None = None
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self.eval_env.seed(self.validation_seed)
+                best = self.best_mean_reward
+                keep = super()._on_step()
+                if self.best_mean_reward > best:
+                    self.best_step = int(self.num_timesteps)
+                return keep
+            return super()._on_step()
+
+        def selection(self) -> dict:
+            """What was selected: the step and mean validation return of the best checkpoint."""
+            last = self.validation_seed + self.n_eval_episodes - 1
+            return {"seeds": [self.validation_seed, last],
+                    "episodes": self.n_eval_episodes, "best_step": self.best_step,
+                    "best_mean_return": float(self.best_mean_reward)}  # fmt: skip
+
+    class SaveNormalization(BaseCallback):
+        """On a new best checkpoint: save the VecNormalize statistics it was validated with."""
+
+        def __init__(self, path: Path) -> None:
+            super().__init__()
+            self.path = Path(path)
+
+        def _on_step(self) -> bool:
+            norm = self.model.get_vec_normalize_env()
+            if norm is not None:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                norm.save(str(self.path))
+            return True
+
+    return ValidationCallback, SaveNormalization
+
+
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
     """The yml entry of ``env_id`` in ``<algo>.yml`` (or ``path``), unparsed."""
     if algo not in ALGOS:
@@ -159,16 +215,15 @@ def train(
     fidelity: str = "modal-linear",
     n_timesteps: int | None = None,
     env_kwargs: dict[str, Any] | None = None,
-    n_evaluations: int = 5,
-    eval_episodes: int = 3,
+    n_evaluations: int = 20,
+    eval_episodes: int = 10,
     hyperparams_file: str | Path | None = None,
     tensorboard: str | None = None,
 ) -> dict[str, Any]:
     """Train and save one agent; returns the config written to ``out/config.json``."""
     import stable_baselines3 as sb3
     import torch
-    from stable_baselines3.common.callbacks import EvalCallback
-
+    ValidationCallback, SaveNormalization = _validation_classes()
     torch.set_num_threads(1)  # one core per run: the machine is shared
     stamp = provenance.commit_stamp(Path(__file__).resolve().parents[1])  # before writing
     out = Path(out)
@@ -179,16 +234,21 @@ def train(
     kwargs = {**fidelity_kwargs(fidelity), **(env_kwargs or {})}
     venv = make_vec(env_id, hp["n_envs"], seed, kwargs, hp["env_wrapper"], out, hp["normalize"],
                     native=hp["native_vec_env"])  # fmt: skip
+    # the validation episodes: the same seeds at every evaluation (one sub-env per episode
+    # through the native env, so episode k always has seed VALIDATION_SEED + k)
     eval_env = make_vec(
-        env_id, 1, seed + 10_000, kwargs, hp["env_wrapper"], None, hp["normalize"], training=False,
-        vec_monitor=hp["native_vec_env"],
+        env_id, eval_episodes if hp["native_vec_env"] else 1, VALIDATION_SEED, kwargs,
+        hp["env_wrapper"], None, hp["normalize"], training=False, native=hp["native_vec_env"],
     )
     freq = max(1, steps // (n_evaluations * hp["n_envs"]))
-    callback = EvalCallback(
+    callback = ValidationCallback(
         eval_env,
+        validation_seed=VALIDATION_SEED,
         n_eval_episodes=eval_episodes,
         eval_freq=freq,
         log_path=str(out),
+        best_model_save_path=str(out / BEST),
+        callback_on_new_best=SaveNormalization(out / BEST / "vecnormalize.pkl"),
         deterministic=True,
         verbose=0,
     )
@@ -219,7 +279,9 @@ def train(
         "timesteps_done": int(model.num_timesteps),
         "wall_time_s": round(wall, 1),
         "steps_per_s": round(model.num_timesteps / wall, 1),
-        "eval": {"n_evaluations": n_evaluations, "episodes": eval_episodes, "seed": seed + 10_000},
+        "eval": {"n_evaluations": n_evaluations, "episodes": eval_episodes,
+                 "seed": VALIDATION_SEED},  # fmt: skip
+        "validation": callback.selection(),
         "versions": _versions(),
         "machine": platform.node(),
         **stamp,
@@ -280,8 +342,10 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--out", required=True)
     p.add_argument("-n", "--n-timesteps", type=int, default=None)
     p.add_argument("--env-kwargs", nargs="*", default=[])
-    p.add_argument("--n-evaluations", type=int, default=5)
-    p.add_argument("--eval-episodes", type=int, default=3)
+    p.add_argument("--n-evaluations", type=int, default=20,
+                   help="validations during training (checkpoint selection)")
+    p.add_argument("--eval-episodes", type=int, default=10,
+                   help=f"validation episodes per evaluation, seeds {VALIDATION_SEED} + k")
     p.add_argument("--conf-file", default=None)
     p.add_argument("--tensorboard-log", default=None)
     p.add_argument(

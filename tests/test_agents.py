@@ -68,6 +68,42 @@ flexgym/RollRecovery-v1:
     assert policy.normalizer is not None and policy.normalizer.obs_rms.count > 1
 
 
+def test_checkpoints_are_selected_on_the_same_validation_episodes(tmp_path):
+    """The validation protocol: every evaluation flies the same episodes (seeds 10000 + k); with
+    a frozen policy (learning rate 0, no normalization) every evaluation therefore scores the
+    same returns, the best checkpoint is saved with its statistics in run/best, the config says
+    which step it is, and RLPolicy flies it by default."""
+    conf = tmp_path / "ppo.yml"
+    conf.write_text("""
+flexgym/RollRecovery-v1:
+  native_vec_env: true
+  n_envs: 4
+  n_timesteps: 512
+  policy: 'MlpPolicy'
+  normalize: false
+  n_steps: 32
+  batch_size: 64
+  n_epochs: 1
+  learning_rate: 0.0
+  policy_kwargs: "dict(net_arch=[16, 16])"
+""")
+    out = tmp_path / "run"
+    cfg = train("ppo", "flexgym/RollRecovery-v1", out, seed=3, fidelity="modal-linear",
+                hyperparams_file=conf, n_evaluations=2, eval_episodes=3,
+                env_kwargs={"max_episode_steps": 20, "n_elements_semispan": 4,
+                            "difficulty": "easy"})  # fmt: skip
+    results = np.load(out / "evaluations.npz")["results"]
+    assert results.shape == (2, 3)
+    np.testing.assert_array_equal(results[0], results[1])
+    assert len(set(results[0])) == 3  # three different episodes, not one seed thrice
+    val = cfg["validation"]
+    assert val["seeds"] == [10_000, 10_002] and val["episodes"] == 3
+    assert val["best_step"] == int(np.load(out / "evaluations.npz")["timesteps"][0])
+    assert val["best_mean_return"] == pytest.approx(results[0].mean())
+    assert (out / "best" / "best_model.zip").exists()
+    assert RLPolicy(out).checkpoint == "best" and RLPolicy(out, "last").checkpoint == "last"
+
+
 def test_training_smoke(tmp_path):
     """A few hundred PPO steps through agents.train write a loadable policy, its VecNormalize
     statistics, the exact config and a learning curve."""
