@@ -5,10 +5,11 @@
 
 The yml entry (``agents/hyperparams/<algo>.yml``, key = env id) is read as RL Zoo reads it:
 ``n_envs``, ``n_timesteps``, ``policy``, ``normalize`` (bool or a dict string for VecNormalize),
-``env_wrapper`` (a dotted class path or a list of them), ``policy_kwargs`` (a dict string) and
-the rest passed to the algorithm; ``lin_<x>`` values become linear schedules. Every env is
-wrapped in a Monitor recording the task metrics (``INFO_KEYWORDS``); an EvalCallback scores the
-deterministic policy on a separate env during training. Written to ``--out``: ``model.zip``,
+``env_wrapper`` (a dotted class path or a list of them), ``env_kwargs`` and ``policy_kwargs``
+(dict strings) and the rest passed to the algorithm; ``lin_<x>`` values become linear
+schedules. Every env is wrapped in a Monitor recording the task metrics (``INFO_KEYWORDS``); a
+ValidationCallback scores the deterministic policy on fixed validation episodes during training
+and keeps the best checkpoint in ``best/``. Written to ``--out``: ``model.zip``,
 ``vecnormalize.pkl``, ``config.json`` (the exact configuration, wall time, steps/s),
 ``monitor.csv`` files, ``evaluations.npz``, ``learning_curve.csv`` and ``learning_curve.png``.
 """
@@ -120,6 +121,9 @@ def parse_hyperparams(raw: dict[str, Any]) -> dict[str, Any]:
         "n_envs": int(hp.pop("n_envs", 1)),
         "n_timesteps": int(float(hp.pop("n_timesteps"))),
         "policy": hp.pop("policy", "MlpPolicy"),
+        # RL Zoo's env_kwargs (a dict, or a dict literal as a string); the command line's
+        # --env-kwargs go over them
+        "env_kwargs": _literal(hp.pop("env_kwargs", {})),
     }
     normalize = hp.pop("normalize", False)
     if isinstance(normalize, str):
@@ -140,6 +144,10 @@ def parse_hyperparams(raw: dict[str, Any]) -> dict[str, Any]:
             hp[key] = int(hp[key])
     out["algo_kwargs"] = hp
     return out
+
+
+def _literal(value):
+    return eval(value, {"dict": dict}) if isinstance(value, str) else dict(value)
 
 
 def make_env_factory(
@@ -231,7 +239,7 @@ def train(
     raw = load_hyperparams(algo, env_id, hyperparams_file)
     hp = parse_hyperparams(raw)
     steps = int(n_timesteps) if n_timesteps is not None else hp["n_timesteps"]
-    kwargs = {**fidelity_kwargs(fidelity), **(env_kwargs or {})}
+    kwargs = {**fidelity_kwargs(fidelity), **hp["env_kwargs"], **(env_kwargs or {})}
     venv = make_vec(env_id, hp["n_envs"], seed, kwargs, hp["env_wrapper"], out, hp["normalize"],
                     native=hp["native_vec_env"])  # fmt: skip
     # the validation episodes: the same seeds at every evaluation (one sub-env per episode
