@@ -21,6 +21,7 @@ import importlib
 import json
 import platform
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -87,7 +88,17 @@ def _validation_classes():
                 norm.save(str(self.path))
             return True
 
-    return ValidationCallback, SaveNormalization
+    class Relay(BaseCallback):
+        """After each validation: hand (steps, mean return) to a function; False stops."""
+
+        def __init__(self, function: Callable[[int, float], bool]) -> None:
+            super().__init__()
+            self.function = function
+
+        def _on_step(self) -> bool:
+            return bool(self.function(int(self.num_timesteps), float(self.parent.last_mean_reward)))
+
+    return ValidationCallback, SaveNormalization, Relay
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
@@ -227,16 +238,24 @@ def train(
     eval_episodes: int = 10,
     hyperparams_file: str | Path | None = None,
     tensorboard: str | None = None,
+    hyperparams: dict[str, Any] | None = None,
+    after_validation: Callable[[int, float], bool] | None = None,
 ) -> dict[str, Any]:
-    """Train and save one agent; returns the config written to ``out/config.json``."""
+    """Train and save one agent; returns the config written to ``out/config.json``.
+
+    ``hyperparams``: an RL Zoo entry given directly (instead of the file's); ``after_validation``
+    is called with (env steps, mean validation return) after each validation and stops the
+    run by returning False (the Optuna pruner of agents.tune)."""
     import stable_baselines3 as sb3
     import torch
-    ValidationCallback, SaveNormalization = _validation_classes()
+
+    ValidationCallback, SaveNormalization, Relay = _validation_classes()
     torch.set_num_threads(1)  # one core per run: the machine is shared
     stamp = provenance.commit_stamp(Path(__file__).resolve().parents[1])  # before writing
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    raw = load_hyperparams(algo, env_id, hyperparams_file)
+    raw = dict(hyperparams) if hyperparams is not None else load_hyperparams(algo, env_id,
+                                                                             hyperparams_file)
     hp = parse_hyperparams(raw)
     steps = int(n_timesteps) if n_timesteps is not None else hp["n_timesteps"]
     kwargs = {**fidelity_kwargs(fidelity), **hp["env_kwargs"], **(env_kwargs or {})}
@@ -257,6 +276,7 @@ def train(
         log_path=str(out),
         best_model_save_path=str(out / BEST),
         callback_on_new_best=SaveNormalization(out / BEST / "vecnormalize.pkl"),
+        callback_after_eval=Relay(after_validation) if after_validation else None,
         deterministic=True,
         verbose=0,
     )

@@ -1,0 +1,160 @@
+"""The roll task over its whole range: PPO trained on every level and aircraft against the
+references, in distribution and on the held-out aircraft.
+
+Controllers, all flown on the same evaluation episodes (seeds EVAL_SEED + i; never a training
+or validation seed) at the fast fidelity through the native vector env:
+
+* references: the open loop, the roll LQR family's r = 2, 4, 8 (agents.pareto; the best of
+  them per cell is the reference an RL agent must beat, chosen on these episodes, which favours
+  the reference) and the three-gain law (agents.classical.tune_roll_feedback);
+* PPO trained at the medium level on the nominal aircraft (agents/hyperparams/v1, 5 seeds);
+* PPO trained over every level and the nine training aircraft (agents/hyperparams/v1-range,
+  ``difficulty="mixed"``, ``randomize="train"``, 5 seeds; its validation-selected checkpoints).
+
+Cells: each level (easy, medium, hard) x the aircraft set: ``train`` (the nine training
+variants) and ``test`` (the eight held-out ones, each beyond its training range); sub-env i flies
+variant i mod (number of variants), so 4 episodes per aircraft (36 and 32 episodes a cell).
+
+Statistics, per algorithm over all its seeds (never a best seed): the normalized score
+(flexgym.envs.scores: 0 = open loop, 1 = the best reference of the level at the nominal
+aircraft) of every episode; rliable's IQM with a 95 % percentile bootstrap (agents.report);
+rliable's probability of improvement over the best reference, with seeds as runs and the six
+cells as tasks (a reference is one deterministic run); and the performance profile (the
+fraction of episodes scoring above τ), computed here because rliable.library does not import
+next to pandas 3 (agents/report.py says why).
+
+Writes agents/results/range_study.json and docs/figures/range_profiles.png. Run:
+``python -m agents.range_study`` (about 15 minutes on 2 cores).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from flexgym.envs.base import HELD_OUT_VARIANTS, TRAINING_VARIANTS
+from flexgym.envs.scores import normalized_score
+
+from agents.batch_eval import episodes_cli, fly_batch, summary
+from agents.classical import ROLL_ID
+from agents.pareto import lqr_family
+from agents.policies import RLPolicy, classical_policy, rl_runs
+from agents.report import iqm_ci
+from agents.study import RESULTS, ROOT
+
+TASK = "flexgym/RollRecovery-v1"
+LEVELS = ("easy", "medium", "hard")
+AIRCRAFT = {"train": TRAINING_VARIANTS, "test": HELD_OUT_VARIANTS}
+PER_AIRCRAFT = 4
+REFERENCES = ("lqr r=2", "lqr r=4", "lqr r=8", "three-gain")
+#: run-name prefixes of the RL algorithms compared (agents/trained/<task>/<prefix>-seed<k>)
+ALGORITHMS = {"ppo (medium, nominal)": "ppo-modal-reduced",
+              "ppo (whole range)": "ppo_range-modal-reduced"}  # fmt: skip
+OUT = RESULTS / "range_study.json"
+FIGURE = ROOT / "docs" / "figures" / "range_profiles.png"
+TAUS = np.linspace(-1.0, 1.5, 51)
+
+
+def controllers() -> dict:
+    laws = lqr_family((2.0, 4.0, 8.0))
+    out = {"open loop": None, **laws, "three-gain": classical_policy(ROLL_ID, "three-gain")}
+    runs = rl_runs(TASK)
+    for algo, prefix in ALGORITHMS.items():
+        for name, path in runs.items():
+            if name.rsplit("-seed", 1)[0] == prefix:
+                out[f"{algo} seed{name.rsplit('-seed', 1)[1]}"] = RLPolicy(path)
+    return out
+
+
+def fly_cells(policies: dict, episodes_per_aircraft: int = PER_AIRCRAFT) -> dict:
+    """{cell "<level>/<aircraft>": {controller: {"summary": ..., "scores": [...]}}}."""
+    cells: dict = {}
+    for level in LEVELS:
+        for aircraft, variants in AIRCRAFT.items():
+            key = f"{level}/{aircraft}"
+            cells[key] = {}
+            n = episodes_per_aircraft * len(variants)
+            for name, policy in policies.items():
+                runs = fly_batch(TASK, policy, n, difficulty=level, randomize=aircraft)
+                scores = [normalized_score(TASK, level, r) for r in runs["return"]]
+                cells[key][name] = {"summary": summary(runs), "scores": scores}
+                s = cells[key][name]["summary"]
+                print(f"{key} {name}: return {s['mean_return']:.1f}, score "
+                      f"{np.mean(scores):.3f}, success {s['success_rate']:.2f}",
+                      flush=True)  # fmt: skip
+    return cells
+
+
+def algorithm_statistics(cells: dict) -> dict:
+    """Per algorithm: pooled IQM [CI] of the normalized score per cell and over all cells, the
+    probability of improvement over the best reference, and its performance profile."""
+    from rliable import metrics
+
+    out: dict = {}
+    best_ref = {key: max(REFERENCES, key=lambda r: np.mean(c[r]["scores"]))
+                for key, c in cells.items()}  # fmt: skip
+    for algo in ALGORITHMS:
+        members = sorted({n for c in cells.values() for n in c if n.startswith(algo + " seed")})
+        if not members:
+            continue
+        per_cell, seed_means, ref_means, pooled = {}, [], [], []
+        for key, c in cells.items():
+            x = np.concatenate([c[m]["scores"] for m in members])
+            pooled.append(x)
+            iqm, lo, hi = iqm_ci(x)
+            ref = best_ref[key]
+            per_cell[key] = {"iqm_score": iqm, "ci95": [lo, hi], "best_reference": ref,
+                             "best_reference_mean_score": float(np.mean(c[ref]["scores"])),
+                             "success_rate": float(np.mean([c[m]["summary"]["success_rate"]
+                                                            for m in members]))}  # fmt: skip
+            seed_means.append([np.mean(c[m]["scores"]) for m in members])
+            ref_means.append(np.mean(c[ref]["scores"]))
+        x = np.concatenate(pooled)
+        iqm, lo, hi = iqm_ci(x)
+        poi = metrics.probability_of_improvement(np.array(seed_means).T,
+                                                 np.array(ref_means)[None, :])  # fmt: skip
+        profile = [float(np.mean(x > t)) for t in TAUS]
+        out[algo] = {"seeds": len(members), "cells": per_cell, "iqm_score_all": iqm,
+                     "ci95_all": [lo, hi], "probability_of_improvement": float(poi),
+                     "profile": profile}  # fmt: skip
+    refs = {}
+    for r in REFERENCES:
+        x = np.concatenate([c[r]["scores"] for c in cells.values()])
+        refs[r] = {"mean_score_all": float(x.mean()),
+                   "profile": [float(np.mean(x > t)) for t in TAUS]}  # fmt: skip
+    return {"algorithms": out, "references": refs, "taus": TAUS.tolist()}
+
+
+def plot(data: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    stats = data["statistics"]
+    taus = stats["taus"]
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for name, s in stats["references"].items():
+        ax.plot(taus, s["profile"], "--", lw=1.2, label=name)
+    for name, s in stats["algorithms"].items():
+        ax.plot(taus, s["profile"], lw=2.2, label=f"{name}, {s['seeds']} seeds pooled")
+    ax.set(xlabel="normalized score τ (0 = open loop, 1 = best reference, per level)",
+           ylabel="fraction of episodes scoring > τ",
+           title="RollRecovery-v1, every level, training and held-out aircraft")  # fmt: skip
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(FIGURE, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    args, prov = episodes_cli(__doc__, PER_AIRCRAFT, argv)
+    cells = fly_cells(controllers(), args.episodes)
+    data = {"task": TASK, "fidelity": "modal-reduced", "episodes_per_aircraft": args.episodes,
+            "cells": cells, "statistics": algorithm_statistics(cells)}  # fmt: skip
+    prov.write_json(OUT, data)
+    plot(data)
+    print(f"wrote {OUT} and {FIGURE}")
+
+
+if __name__ == "__main__":
+    main()

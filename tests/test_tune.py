@@ -1,0 +1,59 @@
+"""agents.tune: the Optuna search scores trials on the validation episodes only and writes the
+best trial as a loadable RL-Zoo entry (verification of the plumbing; the search's results are
+in agents/results/tune_*.json)."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("optuna")
+
+from agents.train import load_hyperparams, parse_hyperparams  # noqa: E402
+from agents.tune import TRIAL_SEED, search, write_entry  # noqa: E402
+
+BASE = """
+flexgym/RollRecovery-v1:
+  native_vec_env: true
+  n_envs: 2
+  n_timesteps: 256
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 64
+  batch_size: 64
+  n_epochs: 1
+  policy_kwargs: "dict(net_arch=[16, 16])"
+"""
+
+
+def test_search_writes_the_best_validation_trial_as_an_rl_zoo_entry(tmp_path, monkeypatch):
+    base = tmp_path / "ppo.yml"
+    base.write_text(BASE)
+    seeds = []
+    import agents.tune as tune
+
+    real_train = tune.train
+
+    def spy(*args, **kwargs):
+        seeds.append(kwargs["seed"])
+        assert kwargs["n_evaluations"] == 2 and kwargs["hyperparams"]["n_epochs"] in (5, 10, 20)
+        return real_train(*args, **kwargs)
+
+    monkeypatch.setattr(tune, "train", spy)
+    result = search("ppo", "flexgym/RollRecovery-v1", trials=3, steps=128, base=base,
+                    fidelity="modal-linear", validations=2,
+                    env_kwargs={"max_episode_steps": 30, "n_elements_semispan": 4,
+                                "difficulty": "easy"})  # fmt: skip
+    assert seeds == [TRIAL_SEED, TRIAL_SEED + 1, TRIAL_SEED + 2]  # never a shipped run's seed
+    rows = result["trials"]
+    assert len(rows) == 3 and all(r["state"] == "complete" for r in rows)
+    best = max(rows, key=lambda r: r["score"])
+    assert result["best"]["number"] == best["number"]
+    entry = result["best"]["entry"]
+    assert entry["learning_rate"] == pytest.approx(best["params"]["learning_rate"])
+    path = write_entry("ppo", "flexgym/RollRecovery-v1", result["best"]["entry"], "test",
+                       folder=tmp_path / "tuned")  # fmt: skip
+    hp = parse_hyperparams(load_hyperparams("ppo", "flexgym/RollRecovery-v1", path))
+    assert hp["native_vec_env"] and hp["n_envs"] == 2
+    assert hp["algo_kwargs"]["n_steps"] == best["params"]["n_steps"]
+    width = best["params"]["net_width"]
+    assert hp["algo_kwargs"]["policy_kwargs"]["net_arch"]["pi"] == [width, width]
