@@ -8,8 +8,9 @@ or validation seed) at the fast fidelity through the native vector env:
   them per cell is the reference an RL agent must beat, chosen on these episodes, which favours
   the reference) and the three-gain law (agents.classical.tune_roll_feedback);
 * PPO trained at the medium level on the nominal aircraft (agents/hyperparams/v1, 5 seeds);
-* PPO trained over every level and the nine training aircraft (agents/hyperparams/v1-range,
-  ``difficulty="mixed"``, ``randomize="train"``, 5 seeds; its validation-selected checkpoints).
+* PPO and SAC trained over every level and the nine training aircraft
+  (agents/hyperparams/v1-range, ``difficulty="mixed"``, ``randomize="train"``, 5 seeds each,
+  their validation-selected checkpoints), where shipped.
 
 Cells: each level (easy, medium, hard) x the aircraft set: ``train`` (the nine training
 variants) and ``test`` (the eight held-out ones, each beyond its training range); sub-env i flies
@@ -47,7 +48,8 @@ PER_AIRCRAFT = 4
 REFERENCES = ("lqr r=2", "lqr r=4", "lqr r=8", "three-gain")
 #: run-name prefixes of the RL algorithms compared (agents/trained/<task>/<prefix>-seed<k>)
 ALGORITHMS = {"ppo (medium, nominal)": "ppo-modal-reduced",
-              "ppo (whole range)": "ppo_range-modal-reduced"}  # fmt: skip
+              "ppo (whole range)": "ppo_range-modal-reduced",
+              "sac (whole range)": "sac_range-modal-reduced"}  # fmt: skip
 OUT = RESULTS / "range_study.json"
 FIGURE = ROOT / "docs" / "figures" / "range_profiles.png"
 TAUS = np.linspace(-1.0, 1.5, 51)
