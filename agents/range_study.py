@@ -66,16 +66,18 @@ def controllers() -> dict:
     return out
 
 
-def fly_cells(policies: dict, episodes_per_aircraft: int = PER_AIRCRAFT) -> dict:
+def fly_cells(policies: dict, episodes_per_aircraft: int = PER_AIRCRAFT, levels=LEVELS,
+              **env_kwargs) -> dict:  # fmt: skip
     """{cell "<level>/<aircraft>": {controller: {"summary": ..., "scores": [...]}}}."""
     cells: dict = {}
-    for level in LEVELS:
+    for level in levels:
         for aircraft, variants in AIRCRAFT.items():
             key = f"{level}/{aircraft}"
             cells[key] = {}
             n = episodes_per_aircraft * len(variants)
             for name, policy in policies.items():
-                runs = fly_batch(TASK, policy, n, difficulty=level, randomize=aircraft)
+                runs = fly_batch(TASK, policy, n, difficulty=level, randomize=aircraft,
+                                 **env_kwargs)  # fmt: skip
                 scores = [normalized_score(TASK, level, r) for r in runs["return"]]
                 cells[key][name] = {"summary": summary(runs), "scores": scores}
                 s = cells[key][name]["summary"]
