@@ -23,11 +23,16 @@ trailing-edge segment and is solved for implicitly; (3) when a surface has more 
 (convected) position and the merged panel keeps the newer circulation, so the truncated
 vorticity Gamma_{K-2} - Gamma_{K-1} is absorbed by the far closing vortex instead of the
 wake end jumping toward the wing.  The oldest row thus becomes a long closing row; with a
-steady start it is a semi-infinite-like horseshoe closing row from the beginning.
+steady start it is a semi-infinite-like horseshoe closing row from the beginning.  This is
+the default, ``wake_end="semi-infinite"``.  ``wake_end="finite"`` instead drops the oldest
+row (position and circulation): the wake is ``wake_panels`` rows of length |u_rel| dt and
+ends there, as codes that truncate their wake do.
 
-Steady solutions use a horseshoe wake: one long ring row per surface along the local
-relative velocity at the trailing edge, carrying the trailing-edge circulation (included
-implicitly in the influence matrix).
+Steady solutions use a horseshoe wake: one ring row per surface along the local relative
+velocity at the trailing edge, carrying the trailing-edge circulation (included implicitly
+in the influence matrix).  It is long (``steady_wake_length``) for the semi-infinite wake,
+and ``wake_panels`` |u_rel| dt long for the finite one: the same wake as the march, so a
+steady start is steady under the step either way.
 """
 
 from __future__ import annotations
@@ -48,7 +53,10 @@ from .forces import AeroForces, compute_forces
 from .grid import BoundLattice, Geometry, grid_topology
 from .lattice import Surface
 
-__all__ = ["UVLM", "AeroResult", "VelocityField"]
+__all__ = ["UVLM", "AeroResult", "VelocityField", "WAKE_ENDS"]
+
+#: how a wake ends: a long closing row (the default) or after ``wake_panels`` rows
+WAKE_ENDS = ("semi-infinite", "finite")
 
 VelocityField = Callable[[np.ndarray, float], np.ndarray]
 _EMPTY3 = np.zeros((3, 0))
@@ -86,7 +94,8 @@ class UVLM:
     surfaces : lifting surfaces (their M, N define the lattice topology).
     rho : air density (kg/m^3).
     core_radius : vortex core cut-off r_c (m, absolute) of the Biot-Savart kernel.
-    wake_panels : maximum wake rows per surface (the last one is the long closing row).
+    wake_panels : maximum wake rows per surface (with the semi-infinite wake, the last one is
+        the long closing row).
     free_wake : convect the wake with the induced velocity as well (else prescribed).
     steady_wake_length : horseshoe length for steady solutions (m; default 100 x the
         lattice extent, min 1000 x the largest chord).
@@ -98,6 +107,10 @@ class UVLM:
         plunge, pitch, ramps) and differs by O(h^2) for smooth ones; for discontinuous gusts
         (sharp-edged fronts) it replaces the one-panel-per-collocation-point staircase by the
         covered fraction of the ring (docs/aero.md, Kussner).
+    wake_end : :data:`WAKE_ENDS`: ``"semi-infinite"`` (default: the oldest row is a long
+        closing row) or ``"finite"`` (``wake_panels`` rows of |u_rel| dt, nothing beyond).
+    dt : time step; :meth:`start` sets it too.  A steady solve with a finite wake needs it
+        (its horseshoe is ``wake_panels`` |u_rel| dt long).
     """
 
     def __init__(
@@ -109,7 +122,11 @@ class UVLM:
         free_wake: bool = False,
         steady_wake_length: float | None = None,
         normalwash_samples: int = 1,
+        wake_end: str = "semi-infinite",
+        dt: float | None = None,
     ) -> None:
+        if wake_end not in WAKE_ENDS:
+            raise ValueError(f"wake_end must be one of {WAKE_ENDS}, got {wake_end!r}")
         if not (np.isfinite(rho) and rho > 0.0):
             raise ValueError(f"air density rho must be > 0, got {rho}")
         if not (np.isfinite(core_radius) and core_radius >= 0.0):
@@ -128,6 +145,7 @@ class UVLM:
         self.wake_panels = int(wake_panels)
         self.free_wake = bool(free_wake)
         self.steady_wake_length = steady_wake_length
+        self.wake_end = wake_end
         self._lu: tuple | None = None
         self._lu_key: np.ndarray | None = None
         self.n_factorizations = 0  # how often the bound AIC was (re)factorized
@@ -136,7 +154,7 @@ class UVLM:
         self._wx: list[np.ndarray] = []
         self._wg: list[np.ndarray] = []
         self._t = 0.0
-        self._dt: float | None = None
+        self._dt: float | None = None if dt is None else self._check_dt(dt)
         # horseshoe wake incidence: wake ring j of surface k carries Gamma_TE(k, j)
         rows, cols, vals = [], [], []
         off = 0
@@ -293,7 +311,13 @@ class UVLM:
         splits = np.cumsum([n + 1 for n in lat.N])[:-1]
         return np.split(p_te, splits), np.split(u_rel, splits), np.split(spd, splits)
 
+    @property
+    def finite_wake(self) -> bool:
+        """Whether the wake ends after ``wake_panels`` rows (no closing row)."""
+        return self.wake_end == "finite"
+
     def _wake_length(self, geo: Geometry) -> float:
+        """Length of the semi-infinite wake's closing row (and of its steady horseshoe)."""
         if self.steady_wake_length is not None:
             return float(self.steady_wake_length)
         ext = float(np.linalg.norm(geo.X.max(axis=0) - geo.X.min(axis=0)))
@@ -321,10 +345,16 @@ class UVLM:
         lat = self.lattice
         geo = lat.geometry(list(vertices), None if velocities is None else list(velocities))
         p_te, u_rel, spd = self._te_rows(geo, u_ext, t)
-        L = self._wake_length(geo)
-        wx = [
-            np.stack([p, p + L * u / s[:, None]]) for p, u, s in zip(p_te, u_rel, spd, strict=True)
-        ]
+        if self.finite_wake:  # the march's wake_panels rows of u_rel dt, as one ring
+            if self._dt is None:
+                raise ValueError("a finite wake's steady length is wake_panels |u_rel| dt: "
+                                 "give the UVLM a time step (dt=...) or call start()")  # fmt: skip
+            h = self.wake_panels * self._dt
+            wx = [np.stack([p, p + h * u]) for p, u in zip(p_te, u_rel, strict=True)]
+        else:
+            L = self._wake_length(geo)
+            wx = [np.stack([p, p + L * u / s[:, None]])
+                  for p, u, s in zip(p_te, u_rel, spd, strict=True)]  # fmt: skip
         a_w, b_w, _ = self._wake_segments(wx, [np.zeros((1, n)) for n in lat.N])
         c_soa = np.ascontiguousarray(geo.colloc.T)
         n_soa = np.ascontiguousarray(geo.normal.T)
@@ -362,7 +392,8 @@ class UVLM:
         reported: dGamma/dt = 0 at t0).
         from_steady=True: steady solution, with the wake pre-filled by ``wake_panels - 1``
         rows of length |u_rel| dt carrying the steady trailing-edge circulation plus the
-        long closing row, so the march starts without a starting vortex.
+        long closing row (a finite wake: ``wake_panels`` such rows and nothing beyond), so
+        the march starts without a starting vortex.
         """
         self._dt = self._check_dt(dt)
         lat = self.lattice
@@ -371,14 +402,15 @@ class UVLM:
             geo = self._geo
             p_te, u_rel, spd = self._te_rows(geo, u_ext, t0)
             L = self._wake_length(geo)
-            nreg = self.wake_panels - 1
+            nreg = self.wake_panels - (0 if self.finite_wake else 1)
             k = np.arange(nreg + 1)[:, None, None]
             self._wx, self._wg = [], []
             for r, p, u, s in zip(lat.te_ring, p_te, u_rel, spd, strict=True):
                 rows = p[None] + k * self._dt * u[None]
-                far = rows[-1] + L * u / s[:, None]
-                self._wx.append(np.concatenate([rows, far[None]]))
-                self._wg.append(np.repeat(self._gamma[r][None, :], nreg + 1, axis=0))
+                if not self.finite_wake:
+                    rows = np.concatenate([rows, (rows[-1] + L * u / s[:, None])[None]])
+                self._wx.append(rows)
+                self._wg.append(np.repeat(self._gamma[r][None, :], self.wake_panels, axis=0))
             res.wake_vertices = [x.copy() for x in self._wx]
             res.wake_gamma = [g.copy() for g in self._wg]
             return res
@@ -459,10 +491,11 @@ class UVLM:
         ):
             x = np.concatenate([geo.P[lat.te_rv[k]][None], x_old.reshape(-1, n + 1, 3)])
             g = np.concatenate([gamma_old[lat.te_ring[k]][None], self._wg[k]])
-            # (3) truncation: merge the two oldest rows (far end absorbs the vorticity)
+            # (3) truncation: merge the two oldest rows (far end absorbs the vorticity), or
+            # for a finite wake drop the oldest row with its far end
             if g.shape[0] > self.wake_panels:
                 K = g.shape[0]
-                x = np.delete(x, K - 1, axis=0)
+                x = np.delete(x, K if self.finite_wake else K - 1, axis=0)
                 g = np.delete(g, K - 1, axis=0)
             wx.append(x)
             wg.append(g)
