@@ -259,10 +259,12 @@ def _stability(args: argparse.Namespace) -> int:
     system, modes = hale_stability(
         args.sigma, args.pdih, n_elements_semispan=args.elements, chordwise_panels=args.panels,
         dt=args.dt, speed=args.speed, wake_panels=args.wake_panels, k=args.eigenvalues,
+        wake_end=args.wake_end,
     )  # fmt: skip
     print(f"HALE sigma = {args.sigma}, pdih = {args.pdih}, V = {args.speed} m/s: monolithic "
           f"system of {system.n_states} states ({args.elements} elements per semi-span, "
-          f"M = {args.panels}, {args.wake_panels} wake rows, dt = {args.dt} s), "
+          f"M = {args.panels}, {args.wake_panels} wake rows ({args.wake_end}), "
+          f"dt = {args.dt} s), "
           f"{len(modes)} modes near z = 1 in {time.perf_counter() - t0:.1f} s")  # fmt: skip
     print(mode_table(modes))
     if args.convergence:
@@ -287,6 +289,7 @@ def _print_convergence(args: argparse.Namespace, modes) -> None:
     _, fine = hale_stability(
         args.sigma, args.pdih, n_elements_semispan=args.elements, chordwise_panels=args.panels,
         dt=args.dt / 2, speed=args.speed, wake_panels=2 * args.wake_panels, k=args.eigenvalues,
+        wake_end=args.wake_end,
     )  # fmt: skip
     by_name = {m.name: m for m in fine}
     print(f"discretization error: each flight mode at dt = {args.dt:g} s against dt = "
@@ -402,6 +405,9 @@ def build_parser() -> argparse.ArgumentParser:
     _semispan_elements(q, 3, "elements per semi-span (>= 3)")
     q.add_argument("--panels", type=_count(1), default=4, help="chordwise panels M (>= 1)")
     q.add_argument("--wake-panels", type=_count(2), default=20, help="wake rows (>= 2)")
+    q.add_argument("--wake-end", choices=("semi-infinite", "finite"), default="semi-infinite",
+                   help="semi-infinite (default: the oldest row is a long closing row) or finite "
+                   "(the wake ends after its rows, as in codes that truncate it)")  # fmt: skip
     q.add_argument("--dt", type=_positive, default=0.05, help="time step (s, > 0)")
     q.add_argument("--eigenvalues", type=_count(4), default=50,
                    help="eigenvalues nearest z = 1 (>= 4)")  # fmt: skip

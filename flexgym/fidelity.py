@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from flexgym import progress
+from flexgym.aero.uvlm import WAKE_ENDS
 from flexgym.aeroelastic.coupled import CoupledSimulation
 from flexgym.aeroelastic.trim import TrimResult
 from flexgym.constants import GRAVITY
@@ -141,7 +142,9 @@ def save_trim(path: Path, trim: TrimResult) -> None:
         with open(tmp, "wb") as f:
             np.savez(f, x=[trim.alpha, trim.elevator, trim.thrust, trim.speed, trim.rho],
                      residual=trim.residual, pos=st.pos, rot=st.rot, beta=st.beta,
-                     iterations=trim.iterations)  # fmt: skip
+                     iterations=trim.iterations,
+                     wake_length=np.nan if trim.wake_length is None else trim.wake_length,
+                     )  # fmt: skip
 
     atomic_save(Path(path), write)
 
@@ -154,8 +157,10 @@ def load_trim(path: Path, aircraft: Aircraft) -> TrimResult:
         st.pos[:], st.rot[:], st.beta = d["pos"], d["rot"], d["beta"].copy()
         a, e, t, v, rho = (float(x) for x in d["x"])
         residual, iterations = d["residual"].copy(), int(d["iterations"])
+        wake = float(d["wake_length"]) if "wake_length" in d else np.nan
     return TrimResult(a, e, t, st, None, [], residual, iterations, v, rho, [],
-                      tuple(aircraft.aero_map.controls))  # fmt: skip
+                      tuple(aircraft.aero_map.controls),
+                      None if np.isnan(wake) else wake)  # fmt: skip
 
 
 def check_positive(name: str, value) -> float:
@@ -182,6 +187,14 @@ def check_gravity(value) -> float:
     if not (math.isfinite(g) and g >= 0.0):
         raise ValueError(f"gravity must be >= 0 and finite, got {value!r}")
     return g
+
+
+def check_wake(wake_end: str, wake_panels, dt: float) -> tuple[int, float] | None:
+    """(rows, Δt) of a finite wake, None for the semi-infinite one (the trim's wake key)."""
+    if wake_end not in WAKE_ENDS:
+        raise ValueError(f"wake_end must be one of {WAKE_ENDS}, got {wake_end!r}")
+    rows = check_count("wake_panels", wake_panels, 1)
+    return (rows, float(dt)) if wake_end == "finite" else None
 
 
 def check_fidelity(structure: str, aero: str) -> None:
@@ -302,17 +315,19 @@ def flight_simulation(
 
     n_el = 0 if structure == "rigid" else n_modes
     wake = int(simulation_options.pop("wake_panels", 20))
+    wake_end = simulation_options.pop("wake_end", "semi-infinite")
     order = simulation_options.pop("order", None)
     flight = None
     if cache is not None:
-        key = _key(**base, n_modes=n_el, dt=dt, wake=wake, aero=aero, order=order)
+        ends = {} if wake_end == "semi-infinite" else {"wake_end": wake_end}
+        key = _key(**base, n_modes=n_el, dt=dt, wake=wake, aero=aero, order=order, **ends)
         flight_file = cache / f"flight_{key}.npz"
         flight = _load_or_none("flight", flight_file, load_flight_model)
     if flight is None:
         expect = "about a minute" if aero == "linear" else "one to two minutes: balanced truncation"
         with progress.step(f"building the Eq. 14 flight model, aero={aero}", expect):
             flight = build_flight_model(aircraft, trim_result, integrator, dt, wake, aero, order,
-                                        gravity)  # fmt: skip
+                                        gravity, wake_end=wake_end)  # fmt: skip
         if cache is not None:
             atomic_save(flight_file, lambda tmp: save_flight_model(tmp, flight))
     return LinearAeroSimulation(aircraft, trim_result, integrator, dt=dt, aero=aero,

@@ -150,3 +150,114 @@ def test_linear_finite_wake_minus_nonlinear_is_second_order():
             assert rel[-1] < 2 * 0.005, rel
         else:
             assert ratios[-1] < 2.6, (ratios, errs)
+
+
+# ---- the HALE: trim, flight and monolithic system with the same finite wake ----------------
+HALE_DT, HALE_ROWS = 0.05, 10  # a 15 m wake (15 chords) at 30 m/s
+
+
+@pytest.fixture(scope="module")
+def hale():
+    from flexgym.aeroelastic.coupled import CoupledSimulation
+    from flexgym.aeroelastic.trim import trim_level_flight
+    from flexgym.aircraft.hale import AIR_DENSITY, FLIGHT_SPEED, build_hale
+    from flexgym.linear import monolithic as mono
+
+    aircraft = build_hale(25.0, 0.25, 4, 4)
+    uv = UVLM(aircraft.aero_map.surfaces, rho=AIR_DENSITY, wake_panels=HALE_ROWS,
+              wake_end="finite", dt=HALE_DT)  # fmt: skip
+    finite = trim_level_flight(aircraft, FLIGHT_SPEED, AIR_DENSITY, tol=1e-9, uvlm=uv)
+    semi = trim_level_flight(aircraft, FLIGHT_SPEED, AIR_DENSITY, tol=1e-9)
+    sim = CoupledSimulation(aircraft, finite, dt=HALE_DT, wake_panels=HALE_ROWS,
+                            wake_end="finite", max_coupling_iterations=12,
+                            coupling_tol=1e-9)  # fmt: skip
+    return sim, semi, mono.build_monolithic(sim)
+
+
+def _drift(sim, steps: int = 10) -> float:
+    o0 = sim.reset()
+    for _ in range(steps):
+        o = sim.step()
+    return abs(o.alpha - o0.alpha)
+
+
+def test_hale_trim_flight_and_linearization_share_the_finite_wake(hale):
+    """The HALE (σ = 25, 4 elements per semi-span, M = 4) trimmed with a 10-row finite wake
+    (15 m at 30 m/s): the trim records the wake (15 m) and needs a larger angle of attack than
+    with the semi-infinite wake (the finite wake's lift deficit; measured 5.522 against
+    5.456 deg); the nonlinear flight started from it stays in level flight (angle of attack
+    within 1e-8 rad over 10 steps; measured 2.5e-11, against 1.1e-3 rad when it starts from
+    the semi-infinite trim); the monolithic system accepts the trim as an equilibrium
+    (residual < 1e-6) and LinearUVLM the wake as steady."""
+    sim, semi, system = hale
+    assert sim.trim.wake_length == pytest.approx(HALE_ROWS * HALE_DT * 30.0, rel=1e-12)
+    assert semi.wake_length is None
+    assert sim.trim.alpha > semi.alpha
+    assert _drift(sim) < 1e-8
+    assert max(system.info["equilibrium"].values()) < 1e-6
+    assert system.info["n_w"] == HALE_ROWS * sum(s.N for s in sim.aircraft.aero_map.surfaces)
+    # the check below is what keeps a trim of another wake out; bypassed, the flight drifts
+    import copy
+
+    other = copy.copy(sim)
+    other.trim = semi
+    assert _drift(other) > 1e-4
+
+
+def test_a_trim_of_another_wake_is_refused(hale):
+    """A flight or linearization with a finite wake about a trim of the semi-infinite wake (or
+    the other way round, or another length) is no equilibrium: ValueError naming both."""
+    from flexgym.aeroelastic.coupled import CoupledSimulation
+    from flexgym.linear.flight import build_flight_model
+
+    sim, semi, _ = hale
+    with pytest.raises(ValueError, match="semi-infinite wake, the simulation uses a finite"):
+        CoupledSimulation(sim.aircraft, semi, dt=HALE_DT, wake_panels=HALE_ROWS,
+                          wake_end="finite")  # fmt: skip
+    with pytest.raises(ValueError, match="finite .15 m. wake, the simulation uses a semi"):
+        CoupledSimulation(sim.aircraft, sim.trim, dt=HALE_DT, wake_panels=HALE_ROWS)
+    with pytest.raises(ValueError, match="finite .15 m. wake, the simulation uses a finite .30"):
+        CoupledSimulation(sim.aircraft, sim.trim, dt=HALE_DT, wake_panels=2 * HALE_ROWS,
+                          wake_end="finite")  # fmt: skip
+    with pytest.raises(ValueError, match="semi-infinite wake, the simulation uses a finite"):
+        build_flight_model(sim.aircraft, semi, None, HALE_DT, HALE_ROWS, wake_end="finite")
+
+
+def test_hale_linear_finite_wake_matches_nonlinear(hale):
+    """Aileron pulse 0.01 / 0.005 rad for 0.5 s with the finite wake in both models: the
+    monolithic system against the nonlinear flight, with test_monolithic.py's reference and
+    tolerances (O(a) frozen-wake part < 5 % of the response, error ratio per halving > 1.8)."""
+    from test_monolithic import ANTISYMMETRIC, _compare
+
+    sim, _, system = hale
+    _compare(sim, system, "aileron", 0.01, ANTISYMMETRIC)
+
+
+def test_build_simulation_trims_with_the_finite_wake_and_caches_it(tmp_path):
+    """The scenario builder solves the trim with the simulation's finite wake, keys the cache
+    on it and restores the wake length from the cache; the semi-infinite trim is another
+    file."""
+    from flexgym.scenarios.hale import build_simulation
+
+    kw = dict(sigma=25.0, n_elements_semispan=4, chordwise_panels=4, dt=HALE_DT,
+              wake_panels=HALE_ROWS, cache_dir=tmp_path)  # fmt: skip
+    first = build_simulation(wake_end="finite", **kw)
+    again = build_simulation(wake_end="finite", **kw)
+    assert first.trim.wake_length == again.trim.wake_length == pytest.approx(15.0)
+    assert again.trim.alpha == first.trim.alpha and again.wake_end == "finite"
+    semi = build_simulation(**kw)
+    assert semi.trim.wake_length is None and semi.trim.alpha < first.trim.alpha
+    assert len(list(tmp_path.glob("trim_*.npz"))) == 2
+    with pytest.raises(ValueError, match="wake_end must be one of"):
+        build_simulation(wake_end="none", **kw)
+
+
+def test_banked_start_resolves_the_shape_with_the_trim_wake(hale):
+    """The banked start's static re-solve (perturbed_equilibrium) uses the trim's wake: at zero
+    bank it returns the trimmed shape (tip within 1e-6 m; with the semi-infinite wake's lift
+    the finite-wake trim's shape would move by the lift difference)."""
+    from flexgym.aeroelastic.trim import perturbed_equilibrium
+
+    sim, _, _ = hale
+    st = perturbed_equilibrium(sim.aircraft, sim.trim, 0.0)
+    np.testing.assert_allclose(st.pos, sim.trim.state.pos, rtol=0, atol=1e-6)

@@ -312,6 +312,11 @@ class UVLM:
         return np.split(p_te, splits), np.split(u_rel, splits), np.split(spd, splits)
 
     @property
+    def dt(self) -> float | None:
+        """The time step (of :meth:`start`, or the constructor's), None before either."""
+        return self._dt
+
+    @property
     def finite_wake(self) -> bool:
         """Whether the wake ends after ``wake_panels`` rows (no closing row)."""
         return self.wake_end == "finite"

@@ -40,7 +40,12 @@ from flexgym.aeroelastic.flight_io import (
 )
 from flexgym.aeroelastic.interface_qn import InterfaceQuasiNewton
 from flexgym.aeroelastic.static import combine_loads
-from flexgym.aeroelastic.trim import TrimResult, perturbed_equilibrium, thrust_loads
+from flexgym.aeroelastic.trim import (
+    TrimResult,
+    check_trim_wake,
+    perturbed_equilibrium,
+    thrust_loads,
+)
 from flexgym.constants import GRAVITY
 from flexgym.coupling.aircraft import Aircraft, check_aircraft
 from flexgym.rotations import quaternion_to_euler
@@ -150,6 +155,8 @@ class CoupledSimulation:
     gravity: float = GRAVITY
     controls: dict = field(default_factory=dict)
     thrust: float | None = None
+    #: how the wake ends (flexgym.aero.uvlm.WAKE_ENDS); a finite one needs a trim with it
+    wake_end: str = "semi-infinite"
 
     def __post_init__(self) -> None:
         check_aircraft(self.aircraft)
@@ -171,7 +178,9 @@ class CoupledSimulation:
         self.integrator.gravity_g = np.array([0.0, 0.0, self.gravity])
         self.u_ext = self.gust if self.gust is not None else _still_air
         self.uvlm = UVLM(self.aircraft.aero_map.surfaces, rho=self.trim.rho,
-                         wake_panels=self.wake_panels, free_wake=self.free_wake)  # fmt: skip
+                         wake_panels=self.wake_panels, free_wake=self.free_wake,
+                         wake_end=self.wake_end)  # fmt: skip
+        check_trim_wake(self.trim, self.wake_end, self.wake_panels, self.dt)
         self._initial_controls = self._checked_controls(self.controls)
         self._initial_thrust = self._checked_thrust(self.thrust)
         self._trim_controls = trim_controls(self.trim, self.aircraft.aero_map.controls)

@@ -50,6 +50,8 @@ class TrimResult:
     rho: float  # air density, kg/m³
     history: list = field(default_factory=list)
     control_names: tuple[str, ...] = ()  # every control input of the aircraft
+    #: length (m) of the finite wake the trim was solved with; None: the semi-infinite wake
+    wake_length: float | None = None
 
     @property
     def controls(self) -> dict[str, float]:
@@ -97,7 +99,9 @@ def trim_level_flight(
     Unknowns: angle of attack, the ``"elevator"`` control input and the thrust per propeller
     (see the module docstring). Converged when |F_x|, |F_z| < tol · W and |M_y| < tol · W · c.
     Raises :class:`TrimError` when an iterate leaves ``bounds`` twice in a row or the Newton
-    iteration does not converge.
+    iteration does not converge. ``uvlm``: the solver of the steady aerodynamics (default: the
+    semi-infinite wake); with a finite wake (``UVLM(wake_end="finite", dt=...)``) the trim is
+    in equilibrium with that wake, whose length it records (``TrimResult.wake_length``).
     """
     check_aircraft(aircraft)
     if PITCH_CONTROL not in aircraft.aero_map.controls:
@@ -105,6 +109,8 @@ def trim_level_flight(
                          f"{aircraft.aero_map.controls}")  # fmt: skip
     model, amap = aircraft.model, aircraft.aero_map
     uv = uvlm if uvlm is not None else UVLM(amap.surfaces, rho=rho)
+    # the steady horseshoe of a finite wake: wake_panels rows of V dt (the TE sees the free stream)
+    wake_length = uv.wake_panels * uv.dt * speed if uv.finite_wake and uv.dt else None
     weight = model.total_mass() * g
     scale = np.array([weight, weight, weight * 1.0])
     lo = np.array([b[0] for b in bounds])
@@ -138,7 +144,7 @@ def trim_level_flight(
             # plain floats, as a trim loaded from the cache has them
             return TrimResult(float(x[0]), float(x[1]), float(x[2]), res.state, res.aero,
                               res.vertices, r * scale, it, speed, rho, history,
-                              tuple(amap.controls))  # fmt: skip
+                              tuple(amap.controls), wake_length)  # fmt: skip
         try:
             dx = np.linalg.solve(jac, -r)
         except np.linalg.LinAlgError as exc:
@@ -168,6 +174,30 @@ def trim_level_flight(
     raise TrimError(f"trim did not converge in {max_iterations} iterations", x, r * scale, history)
 
 
+def steady_uvlm(aircraft: Aircraft, trim: TrimResult) -> UVLM:
+    """A UVLM whose steady solution has the trim's wake (semi-infinite, or finite of
+    ``trim.wake_length``: one row of that length, the same horseshoe)."""
+    if trim.wake_length is None:
+        return UVLM(aircraft.aero_map.surfaces, rho=trim.rho)
+    return UVLM(aircraft.aero_map.surfaces, rho=trim.rho, wake_panels=1, wake_end="finite",
+                dt=trim.wake_length / trim.speed)  # fmt: skip
+
+
+def check_trim_wake(trim: TrimResult, wake_end: str, wake_panels: int, dt: float) -> None:
+    """Raise ValueError unless ``trim`` was solved with the wake a flight or a linearization
+    uses (``wake_end``, ``wake_panels`` rows of V dt): otherwise the trim is no equilibrium."""
+    want = wake_panels * dt * trim.speed if wake_end == "finite" else None
+    have = trim.wake_length
+    if (want is None) != (have is None) or (want is not None and abs(want - have) > 1e-9 * want):
+        raise ValueError(f"the trim was solved with a {_wake_name(have)} wake, the simulation uses "
+                         f"a {_wake_name(want)} one: trim with the same wake (trim_level_flight's "
+                         "uvlm)")  # fmt: skip
+
+
+def _wake_name(length: float | None) -> str:
+    return "semi-infinite" if length is None else f"finite ({length:g} m)"
+
+
 @limited
 def perturbed_equilibrium(
     aircraft: Aircraft, trim: TrimResult, roll: float, g: float = GRAVITY
@@ -182,7 +212,7 @@ def perturbed_equilibrium(
     v_a, _ = level_flight_kinematics(trim.alpha, trim.speed, g)
     c_ga = euler_to_rotation(np.array([roll, trim.alpha, 0.0]))
     g_a = c_ga.T @ np.array([0.0, 0.0, g])
-    uv = UVLM(aircraft.aero_map.surfaces, rho=trim.rho)
+    uv = steady_uvlm(aircraft, trim)
     res = solve_static_aeroelastic(
         aircraft.model, aircraft.aero_map, uv, -v_a, controls=trim.controls,
         other_loads=thrust_loads(aircraft, trim.thrust), gravity_a=g_a, initial=trim.state,

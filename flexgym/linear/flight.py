@@ -44,7 +44,7 @@ from flexgym.aeroelastic.flight_io import (
     march,
     root_element,
 )
-from flexgym.aeroelastic.trim import TrimResult, thrust_loads
+from flexgym.aeroelastic.trim import TrimResult, check_trim_wake, thrust_loads
 from flexgym.constants import GRAVITY
 from flexgym.coupling.aircraft import Aircraft
 from flexgym.linear.batched_flight import BatchedFlight, MemberFlight
@@ -168,10 +168,13 @@ def build_flight_model(
     order: int | None = None,
     gravity: float = GRAVITY,
     step: float = 1e-4,
+    wake_end: str = "semi-infinite",
 ) -> FlightModel:
-    """Linearize the aerodynamics and the trim loads about ``trim`` for Eq. (14)."""
+    """Linearize the aerodynamics and the trim loads about ``trim`` for Eq. (14); ``wake_end``:
+    the wake's end (flexgym.aero.uvlm.WAKE_ENDS), the one the trim was solved with."""
     if aero not in AERO_MODELS:
         raise ValueError(f"aero must be one of {AERO_MODELS}, got {aero!r}")
+    check_trim_wake(trim, wake_end, wake_panels, dt)
     amap, model, modal = aircraft.aero_map, aircraft.model, integrator.modal
     phi, ns, m = modal.phi, model.n_struct, modal.n_modes
     st0 = trim.state.copy()
@@ -182,7 +185,7 @@ def build_flight_model(
         return np.broadcast_to(-v0, pts.shape).copy()
 
     # the reference: the trimmed lattice at rest in A, air at −v_A, steady wake
-    uv = UVLM(amap.surfaces, rho=trim.rho, wake_panels=wake_panels)
+    uv = UVLM(amap.surfaces, rho=trim.rho, wake_panels=wake_panels, wake_end=wake_end)
     x0 = amap.vertices(st0, ctrl0)
     res = uv.start(x0, free_stream, dt, from_steady=True)
     lin = LinearUVLM(uv, free_stream)
@@ -394,6 +397,7 @@ class LinearAeroSimulation(MemberFlight):
         controls: dict | None = None,
         thrust: float | None = None,
         model: FlightModel | None = None,
+        wake_end: str = "semi-infinite",
     ) -> None:
         if not isinstance(integrator, ModalIntegrator):
             raise ValueError("the linear aerodynamics needs a modal structure (modal, mean-axes "
@@ -401,7 +405,7 @@ class LinearAeroSimulation(MemberFlight):
         self.aero = aero
         if model is None:
             model = build_flight_model(aircraft, trim, integrator, dt, wake_panels, aero, order,
-                                       gravity)  # fmt: skip
+                                       gravity, wake_end=wake_end)  # fmt: skip
         batch = BatchedFlight(aircraft, trim, integrator, model, 1, dt, gravity, controls, thrust,
                               gust)  # fmt: skip
         super().__init__(batch, 0)

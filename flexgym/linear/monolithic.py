@@ -54,7 +54,7 @@ import scipy.sparse.linalg as spla
 from flexgym.aero import UVLM
 from flexgym.aero.linear import LinearUVLM
 from flexgym.aeroelastic.static import combine_loads
-from flexgym.aeroelastic.trim import thrust_loads
+from flexgym.aeroelastic.trim import check_trim_wake, thrust_loads
 from flexgym.coupling.mapping import AeroStructureMap
 from flexgym.linear.equilibration import equilibration
 from flexgym.linear.vertex_map import vertex_jacobians
@@ -329,6 +329,7 @@ class _Reference:
     control_names: tuple[str, ...]
     thrust_loads: NodalLoads | None  # per unit thrust
     free_flying: bool
+    wake_end: str = "semi-infinite"  # flexgym.aero.uvlm.WAKE_ENDS
 
 
 def _assemble(ref: _Reference, equilibrium_tol: float, weight_scale: float,
@@ -349,7 +350,7 @@ def _assemble(ref: _Reference, equilibrium_tol: float, weight_scale: float,
     def free_stream(p, t):
         return np.broadcast_to(u_inf, p.shape)
 
-    uv = UVLM(amap.surfaces, rho=ref.rho, wake_panels=ref.wake_panels)
+    uv = UVLM(amap.surfaces, rho=ref.rho, wake_panels=ref.wake_panels, wake_end=ref.wake_end)
     x_list = amap.vertices(st, ref.controls)
     uv.start(x_list, free_stream, h, from_steady=True)
     lin = LinearUVLM(uv, free_stream)
@@ -545,11 +546,11 @@ def build_monolithic(
 ) -> MonolithicSystem:
     """Monolithic system of a trimmed HALE simulation (``CoupledSimulation``) about its trim.
 
-    Same aircraft, trim, Δt, wake length (``sim.wake_panels`` unless given), density and
-    gravity as ``sim``. Raises :class:`NotAnEquilibriumError` when the trim's residual (the
-    structure with the reference aerodynamic, thrust and gravity loads) exceeds
-    ``equilibrium_tol`` relative to the weight (rigid rows) or the total aerodynamic load
-    (structural rows).
+    Same aircraft, trim, Δt, wake length (``sim.wake_panels`` unless given) and end
+    (``sim.wake_end``: semi-infinite or finite; the trim's own), density and gravity as
+    ``sim``. Raises :class:`NotAnEquilibriumError` when the trim's residual (the structure with
+    the reference aerodynamic, thrust and gravity loads) exceeds ``equilibrium_tol`` relative
+    to the weight (rigid rows) or the total aerodynamic load (structural rows).
     """
     ac, trim = sim.aircraft, sim.trim
     model, amap = ac.model, ac.aero_map
@@ -561,10 +562,12 @@ def build_monolithic(
     st.beta_dot = np.zeros(6)
     controls = {**trim.controls}
     names = tuple(amap.controls)
+    wake_end = getattr(sim, "wake_end", "semi-infinite")
+    check_trim_wake(trim, wake_end, int(wake_panels or sim.wake_panels), sim.dt)
     ref = _Reference(
         model, amap, st, controls, euler, trim.rho, sim.dt,
         int(wake_panels or sim.wake_panels), np.array([0.0, 0.0, sim.gravity]),
-        thrust_loads(ac, trim.thrust), names, thrust_loads(ac, 1.0), True,
+        thrust_loads(ac, trim.thrust), names, thrust_loads(ac, 1.0), True, wake_end,
     )  # fmt: skip
     weight = model.total_mass() * sim.gravity
     parts = _assemble(ref, equilibrium_tol, max(weight, 1e-12))
@@ -681,16 +684,18 @@ def build_clamped_system(
     state: BeamState | None = None,
     alpha: float = 0.0,
     equilibrium_tol: float = 1e-6,
+    wake_end: str = "semi-infinite",
 ) -> MonolithicSystem:
     """Clamped wing (A fixed in space) in a free stream ``speed`` at incidence ``alpha``
     (the air comes along +x_A... from the front: u = −V (cos α, 0, sin α) in A), no gravity.
 
     Outputs: tip deflection (−δz, up positive) and tip twist (δΨ_y). No inputs but the
-    aerodynamic points' gust (``B_gust_points``)."""
+    aerodynamic points' gust (``B_gust_points``). ``wake_end``: the wake's end
+    (flexgym.aero.uvlm.WAKE_ENDS; ``state`` must be the equilibrium with that wake)."""
     st = state.copy() if state is not None else BeamState.undeformed(model.nodes0)
     st.beta = np.r_[speed * np.array([np.cos(alpha), 0.0, np.sin(alpha)]), 0.0, 0.0, 0.0]
     ref = _Reference(model, amap, st, {}, np.zeros(3), rho, dt, wake_panels, np.zeros(3),
-                     None, tuple(amap.controls), None, False)  # fmt: skip
+                     None, tuple(amap.controls), None, False, wake_end)  # fmt: skip
     # load scale of the check: the dynamic pressure on the planform (the wing carries no load)
     area = sum(float(np.abs(np.linalg.norm(np.cross(
         x[-1, 1:] - x[0, 1:], x[0, 1:] - x[0, :-1]), axis=-1)).sum())

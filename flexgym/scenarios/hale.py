@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from flexgym.aero import UVLM
 from flexgym.aeroelastic.coupled import CoupledSimulation
 from flexgym.aeroelastic.trim import TrimError, TrimResult, trim_level_flight
 from flexgym.aircraft.hale import (
@@ -27,6 +28,7 @@ from flexgym.fidelity import (
     check_fidelity,
     check_gravity,
     check_positive,
+    check_wake,
     flight_simulation,
 )
 from flexgym.linear.monolithic import MonolithicSystem, build_monolithic
@@ -70,7 +72,9 @@ def build_simulation(
     ``aero``: the fidelity (:data:`flexgym.fidelity.STRUCTURES`, ``AERODYNAMICS``);
     ``speed``: the trimmed airspeed (m/s); ``payload_mass``: the root point mass (kg).
     Every argument is checked before any trim is computed. ``simulation_options`` go to
-    :class:`CoupledSimulation` (``gust``, ``wake_panels``, ``max_coupling_iterations``, ...).
+    :class:`CoupledSimulation` (``gust``, ``wake_panels``, ``max_coupling_iterations``, ...);
+    with ``wake_end="finite"`` (a wake of ``wake_panels`` rows of V Δt, no closing row) the trim
+    is solved with that same wake.
     """
     check_fidelity(structure, aero)
     sigma = check_positive("sigma", sigma)
@@ -85,16 +89,19 @@ def build_simulation(
     gravity = check_gravity(gravity)
     aircraft = build_hale(sigma, pdih, n_elements_semispan, chordwise_panels,
                           payload_mass=payload_mass)  # fmt: skip
+    wake = check_wake(simulation_options.get("wake_end", "semi-infinite"),
+                      simulation_options.get("wake_panels", CoupledSimulation.wake_panels),
+                      dt)  # fmt: skip
     return flight_simulation(
         aircraft,
-        lambda: _trim(aircraft, sigma, pdih, speed, rho, gravity),
+        lambda: _trim(aircraft, sigma, pdih, speed, rho, gravity, wake),
         structure,
         aero,
         n_modes=n_modes,
         dt=dt,
         gravity=gravity,
         cache_dir=cache_dir,
-        cache_key=dict(speed=speed, rho=rho),
+        cache_key=dict(speed=speed, rho=rho, **({} if wake is None else {"wake": list(wake)})),
         **simulation_options,
     )
 
@@ -104,10 +111,16 @@ def build_simulation(
 SOFTEST_TRIMMED_SIGMA = 0.9
 
 
-def _trim(aircraft, sigma: float, pdih: float, speed: float, rho: float, gravity: float):
-    """:func:`trim_level_flight`, whose failure says which σ trim (a TrimError either way)."""
+def _trim(aircraft, sigma: float, pdih: float, speed: float, rho: float, gravity: float,
+          wake: tuple[int, float] | None = None):  # fmt: skip
+    """:func:`trim_level_flight`, whose failure says which σ trim (a TrimError either way);
+    ``wake``: (rows, Δt) of a finite wake, None for the semi-infinite one."""
+    uv = None
+    if wake is not None:
+        uv = UVLM(aircraft.aero_map.surfaces, rho=rho, wake_panels=wake[0], wake_end="finite",
+                  dt=wake[1])  # fmt: skip
     try:
-        return trim_level_flight(aircraft, speed, rho, gravity)
+        return trim_level_flight(aircraft, speed, rho, gravity, uvlm=uv)
     except (TrimError, ConvergenceError) as exc:
         hint = (f"; the HALE trims for sigma >= {SOFTEST_TRIMMED_SIGMA:g} (softer wings fold "
                 "under their weight)" if sigma < SOFTEST_TRIMMED_SIGMA else "")  # fmt: skip
@@ -129,11 +142,13 @@ def hale_stability(
     wake_panels: int = 20,
     k: int = 50,
     cache_dir=None,
+    wake_end: str = "semi-infinite",
 ) -> tuple[MonolithicSystem, list[Mode]]:
-    """Trim the HALE (the fidelity factory), build its monolithic system, return its modes."""
+    """Trim the HALE (the fidelity factory), build its monolithic system, return its modes
+    (``wake_end``: the wake's end, flexgym.aero.uvlm.WAKE_ENDS, in the trim and the system)."""
     sim = build_simulation("nonlinear", sigma=sigma, pdih=pdih,
                            n_elements_semispan=n_elements_semispan, dt=dt, speed=speed,
                            chordwise_panels=chordwise_panels, wake_panels=wake_panels,
-                           cache_dir=cache_dir)  # fmt: skip
+                           cache_dir=cache_dir, wake_end=wake_end)  # fmt: skip
     system = build_monolithic(sim)
     return system, modes(system, k=min(k, system.n_states - 3))
