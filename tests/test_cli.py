@@ -344,3 +344,29 @@ def test_rollout_defaults_to_the_ids_fidelity(tmp_path, capsys, monkeypatch):
     assert "aero reduced" in capsys.readouterr().out
     assert main(["rollout", "flexgym/RollRecovery-v0", *base]) == 0
     assert "aero nonlinear" in capsys.readouterr().out
+
+
+def test_stability_takes_the_wake_end(tmp_path, capsys):
+    """``--wake-end finite`` reaches the trim and the system (reference: hale_stability with a
+    finite wake, whose Dutch roll differs from the semi-infinite wake's); its choices are the
+    solver's."""
+    from flexgym.aero.uvlm import WAKE_ENDS
+    from flexgym.cli import UsageError, build_parser
+    from flexgym.scenarios.hale import hale_stability
+
+    for end in WAKE_ENDS:
+        assert build_parser().parse_args(["stability", "--wake-end", end]).wake_end == end
+    assert build_parser().parse_args(["stability"]).wake_end == "semi-infinite"
+    with pytest.raises(UsageError, match="invalid choice: 'none'"):
+        build_parser().parse_args(["stability", "--wake-end", "none"])
+    args = ["--sigma", "25", "--elements-semispan", "4", "--wake-panels", "8",
+            "--eigenvalues", "16", "--wake-end", "finite"]  # fmt: skip
+    assert main(["stability", *args, "--output", str(tmp_path / "st")]) == 0
+    text = capsys.readouterr().out
+    assert "8 wake rows (finite)" in text
+    kw = dict(n_elements_semispan=4, wake_panels=8, k=16)
+    _, finite = hale_stability(25.0, 0.25, wake_end="finite", **kw)
+    _, semi = hale_stability(25.0, 0.25, **kw)
+    dutch = [next(m for m in ms if m.name == "Dutch roll").eigenvalue for ms in (finite, semi)]
+    assert abs(dutch[0] - dutch[1]) > 1e-4
+    assert f"{dutch[0].real:11.5f} {dutch[0].imag:11.5f}" in text

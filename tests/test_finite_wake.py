@@ -261,3 +261,35 @@ def test_banked_start_resolves_the_shape_with_the_trim_wake(hale):
     sim, _, _ = hale
     st = perturbed_equilibrium(sim.aircraft, sim.trim, 0.0)
     np.testing.assert_allclose(st.pos, sim.trim.state.pos, rtol=0, atol=1e-6)
+
+
+def test_finite_wake_results_replay(tmp_path):
+    """validation/results/finite_wake.json (quoted in docs/stability.md) against its script:
+    the σ = 25, 10-row finite case re-run through run_case, trim and flight modes within the
+    replay tolerance of tests/test_replay.py (1e-5 of each value's scale); and the file's own
+    trend: every finite wake trims at a larger angle of attack than the semi-infinite one, and
+    the excess falls with the wake length."""
+    import json
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "validation"))
+    from finite_wake import run_case
+
+    stored = json.loads((root / "validation" / "results" / "finite_wake.json").read_text())
+    cases = stored["cases"]
+    ref = next(c for c in cases if c["sigma"] == 25.0 and c["wake_rows"] == 10
+               and c["wake_end"] == "finite")  # fmt: skip
+    new = run_case(25.0, "finite", 10, stored["settings"]["elements"], str(tmp_path))
+    for key in ("alpha_deg", "thrust_n", "elevator_deg", "wake_length_m"):
+        assert new[key] == pytest.approx(ref[key], rel=1e-5), key
+    for name in ("phugoid", "Dutch roll", "spiral"):
+        lam, lam0 = (complex(c["modes"][name]["re"], c["modes"][name]["im"]) for c in (new, ref))
+        assert abs(lam - lam0) < 1e-5 * abs(lam0), name
+    for sigma in {c["sigma"] for c in cases}:
+        semi = next(c for c in cases if c["sigma"] == sigma and c["wake_end"] == "semi-infinite")
+        finite = sorted((c for c in cases if c["sigma"] == sigma and c["wake_end"] == "finite"),
+                        key=lambda c: c["wake_rows"])  # fmt: skip
+        excess = np.array([c["alpha_deg"] - semi["alpha_deg"] for c in finite])
+        assert np.all(excess > 0) and np.all(np.diff(excess) < 0), (sigma, excess)

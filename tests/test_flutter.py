@@ -65,3 +65,20 @@ def test_a_lost_branch_warns_instead_of_reporting_no_flutter():
     with pytest.warns(LostBranchWarning, match=r"branch 2 .* at 5 m/s .* ω Δt = 3\.10"):
         lost = flutter_sweep(speeds, max_phase=1000.0, **kw)
     assert lost.correlation[0, 2] < MIN_CORRELATION
+
+
+def test_the_issue_case_warns_where_it_reported_no_flutter():
+    """Issue 22 item 5 as filed: the Patil wing (M = 4, 8 elements, wake 10 chords) swept from
+    5 m/s with no time-step cap (max_phase = 1000: Δt = c/(M V) = 0.05 s at 5 m/s) reports
+    "flutter: none in 5-40 m/s" (the capped sweep at these settings: 32.67 m/s, 23.02 rad/s).
+    It must now warn: the torsion branch (31.7 rad/s in vacuo) is followed with MAC 0.00 < 0.5
+    at 5 m/s (measured; the capped sweep's branches keep MAC >= 0.95)."""
+    from flexgym.scenarios.flutter import MIN_CORRELATION, LostBranchWarning
+
+    speeds = np.arange(5.0, 41.0, 5.0)
+    with pytest.warns(LostBranchWarning, match=r"branch 3 \(in-vacuo 31.68 rad/s\) .* at 5 m/s "
+                      r"\(Δt = 0.05 s"):  # fmt: skip
+        res = flutter_sweep(speeds, chordwise_panels=4, wake_chords=10.0, n_elements=8,
+                            max_phase=1000.0)  # fmt: skip
+    assert res.describe("flutter") == "none in 5-40 m/s"
+    assert res.correlation[0, 3] < MIN_CORRELATION
