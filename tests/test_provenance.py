@@ -8,6 +8,7 @@ changes what code computes (tracked source edit, new untracked module) and in wa
 import json
 import os
 import subprocess
+import sys
 import types
 from pathlib import Path
 
@@ -148,3 +149,23 @@ def test_every_benchmark_imports_its_own_checkout_first(script):
     own = "sys.path.insert(0, str(Path(__file__).resolve().parents[1]))"
     through_common = lines[first].startswith("from hale_common")
     assert through_common or any(own in line for line in lines[:first]), script
+
+
+@pytest.mark.parametrize("script", ["bench_monolithic.py", "bench_linear_uvlm.py"])
+def test_a_benchmark_run_from_a_second_clone_imports_and_stamps_that_clone(script, tmp_path):
+    """Issue 22 item 6 as filed: run from a second clone (with whatever editable install the
+    environment has, PYTHONPATH unset), the benchmark's module level must import the clone's
+    flexgym, so that its provenance check accepts the clone (before, it imported the editable
+    install's and refused: "<code imported from ..., outside the repo>"). The benchmark's work
+    is not run (``run_path`` under another name than ``__main__``)."""
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", "--shared", str(ROOT), str(clone)], check=True,
+                   capture_output=True)  # fmt: skip
+    code = ("import runpy, sys; g = runpy.run_path(sys.argv[1], run_name='bench'); import "
+            "flexgym; print(flexgym.__file__); g['provenance'].start(sys.argv[2])")  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([sys.executable, "-c", code, str(clone / "benchmarks" / script),
+                          str(clone)], cwd=tmp_path, env=env, capture_output=True,
+                         text=True)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert Path(out.stdout.strip()).resolve() == (clone / "flexgym" / "__init__.py").resolve()
