@@ -293,3 +293,19 @@ def test_finite_wake_results_replay(tmp_path):
                         key=lambda c: c["wake_rows"])  # fmt: skip
         excess = np.array([c["alpha_deg"] - semi["alpha_deg"] for c in finite])
         assert np.all(excess > 0) and np.all(np.diff(excess) < 0), (sigma, excess)
+
+
+def test_linear_aero_flight_with_the_finite_wake(tmp_path):
+    """The Eq. 14 flight (modal structure, linear UVLM) built by the scenario builder with a
+    finite wake: its trim is the finite wake's (larger angle of attack than the semi-infinite
+    one) and the flight started from it stays level (angle of attack within 1e-6 rad over 10
+    steps; measured 3e-9), i.e. the linear model is about the same wake as the trim."""
+    from flexgym.scenarios.hale import build_simulation
+
+    kw = dict(sigma=25.0, n_elements_semispan=4, chordwise_panels=4, dt=HALE_DT,
+              wake_panels=HALE_ROWS, n_modes=6, cache_dir=tmp_path)  # fmt: skip
+    finite = build_simulation("modal", aero="linear", wake_end="finite", **kw)
+    semi = build_simulation("modal", aero="linear", **kw)
+    assert finite.trim.wake_length == pytest.approx(15.0) and semi.trim.wake_length is None
+    assert finite.trim.alpha > semi.trim.alpha
+    assert _drift(finite) < 1e-6

@@ -101,7 +101,7 @@ def build_simulation(
         dt=dt,
         gravity=gravity,
         cache_dir=cache_dir,
-        cache_key=dict(speed=speed, rho=rho, **({} if wake is None else {"wake": list(wake)})),
+        cache_key=dict(speed=speed, rho=rho, **({} if wake is None else {"finite": list(wake)})),
         **simulation_options,
     )
 
