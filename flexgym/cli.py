@@ -321,10 +321,12 @@ def _flutter(args: argparse.Namespace) -> int:
     mirrored = None if args.root == "default" else args.root == "symmetry"
     res = flutter_sweep(speeds, wing=args.wing, chordwise_panels=args.panels,
                         wake_chords=args.wake_chords, n_elements=args.elements, sigma=args.sigma,
-                        mirrored=mirrored, rho=args.rho, max_phase=args.max_phase)  # fmt: skip
+                        mirrored=mirrored, rho=args.rho, max_phase=args.max_phase,
+                        wake_end=args.wake_end)  # fmt: skip
     root = "symmetry plane" if res.settings["mirrored"] else "free"
     print(f"{args.wing} wing sigma = {args.sigma}, {args.elements} elements, M = {args.panels}, "
-          f"wake {args.wake_chords:g} chords, root {root}, rho = {res.rho} kg/m^3")  # fmt: skip
+          f"wake {args.wake_chords:g} chords ({args.wake_end}), root {root}, "
+          f"rho = {res.rho} kg/m^3")  # fmt: skip
     for v, lam in zip(res.speeds, res.critical):
         print(f"  V = {v:6.2f} m/s  least-stable lambda = {lam.real:+9.4f} {lam.imag:+9.4f}j")
     print(f"flutter: {res.describe('flutter')}; divergence: {res.describe('divergence')}")
@@ -354,6 +356,15 @@ def _semispan_elements(q: argparse.ArgumentParser, minimum: int, help_text: str)
                    help=help_text)  # fmt: skip
     q.add_argument("--elements", dest="elements", type=_count(minimum), action=_RenamedOption,
                    new="--elements-semispan", help=argparse.SUPPRESS)  # fmt: skip
+
+
+def _wake_end_option(parser: argparse.ArgumentParser) -> None:
+    """``--wake-end`` (flexgym.aero.uvlm.WAKE_ENDS; not imported here: the CLI starts light)."""
+    parser.add_argument("--wake-end", choices=("semi-infinite", "finite"),
+                        default="semi-infinite",
+                        help="semi-infinite (default: the oldest row is a long closing row) or "
+                        "finite (the wake ends after its rows, as in codes that truncate it)",
+                        )  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -405,9 +416,7 @@ def build_parser() -> argparse.ArgumentParser:
     _semispan_elements(q, 3, "elements per semi-span (>= 3)")
     q.add_argument("--panels", type=_count(1), default=4, help="chordwise panels M (>= 1)")
     q.add_argument("--wake-panels", type=_count(2), default=20, help="wake rows (>= 2)")
-    q.add_argument("--wake-end", choices=("semi-infinite", "finite"), default="semi-infinite",
-                   help="semi-infinite (default: the oldest row is a long closing row) or finite "
-                   "(the wake ends after its rows, as in codes that truncate it)")  # fmt: skip
+    _wake_end_option(q)
     q.add_argument("--dt", type=_positive, default=0.05, help="time step (s, > 0)")
     q.add_argument("--eigenvalues", type=_count(4), default=50,
                    help="eigenvalues nearest z = 1 (>= 4)")  # fmt: skip
@@ -429,6 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "free for Patil, symmetry for Goland")  # fmt: skip
     q.add_argument("--panels", type=_count(1), default=8, help="chordwise panels M (>= 1)")
     q.add_argument("--wake-chords", type=_positive, default=20.0, help="wake length (chords)")
+    _wake_end_option(q)
     q.add_argument("--rho", type=_positive, default=None,
                    help="air density (kg/m^3, > 0; default the wing's own)")  # fmt: skip
     q.add_argument("--max-phase", type=_positive, default=0.2,

@@ -154,6 +154,23 @@ def test_flutter_takes_the_density_and_the_time_step_cap(capsys):
         main([*argv[:2], "5:40:5", *argv[3:], "--max-phase", "1000"])
 
 
+def test_flutter_takes_the_wake_end(capsys):
+    """``--wake-end finite`` reaches the sweep: printed, and the crossing is flutter_sweep's
+    with the finite wake, which differs from the semi-infinite wake's at 2 chords."""
+    from flexgym.scenarios.flutter import flutter_sweep
+
+    argv = ["flutter", "--speeds", "26:36:2", "--elements", "4", "--panels", "2",
+            "--wake-chords", "2", "--wake-end", "finite"]  # fmt: skip
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "wake 2 chords (finite)" in text
+    kw = dict(chordwise_panels=2, wake_chords=2.0, n_elements=4)
+    speeds = np.arange(26.0, 37.0, 2.0)
+    finite = flutter_sweep(speeds, wake_end="finite", **kw).describe("flutter")
+    assert finite != flutter_sweep(speeds, **kw).describe("flutter")
+    assert f"flutter: {finite}" in text
+
+
 def test_stability_prints_modes_and_plot(tmp_path, capsys):
     """Smoke run of ``flexgym stability`` on a small HALE; the table's first flight-dynamics
     rows are the library's own modes (reference: hale_stability with the same arguments)."""

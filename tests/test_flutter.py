@@ -82,3 +82,25 @@ def test_the_issue_case_warns_where_it_reported_no_flutter():
                             max_phase=1000.0)  # fmt: skip
     assert res.describe("flutter") == "none in 5-40 m/s"
     assert res.correlation[0, 3] < MIN_CORRELATION
+
+
+def test_finite_wake_flutter_converges_to_the_semi_infinite_wake():
+    """``wake_end="finite"`` reaches the clamped system: on the coarse Patil wing (M = 2, 4
+    elements) a 2-chord finite wake moves the flutter speed by several % from the semi-infinite
+    wake of the same rows (measured 30.40 against 32.27 m/s with 2 m/s steps), a 20-chord one by
+    less than 1 % (31.21 against 31.25 m/s); reference: the semi-infinite wake, which a finite
+    wake must approach as it grows. The finite wake lacks steady lift, so divergence comes
+    later (the semi-infinite wake diverges at 39.98 m/s; the finite ones not below 40 m/s)."""
+    speeds = np.arange(20.0, 41.0, 2.0)
+    res = {(wc, end): flutter_sweep(speeds, chordwise_panels=2, n_elements=4, wake_chords=wc,
+                                    wake_end=end)
+           for wc in (2.0, 20.0) for end in ("semi-infinite", "finite")}  # fmt: skip
+    speed = {key: r.crossing("flutter")[0] for key, r in res.items()}
+    gap = {wc: abs(speed[wc, "finite"] / speed[wc, "semi-infinite"] - 1) for wc in (2.0, 20.0)}
+    assert gap[2.0] > 0.03 and gap[20.0] < 0.01, gap
+    for wc in (2.0, 20.0):
+        assert res[wc, "finite"].settings["wake_end"] == "finite"
+        assert res[wc, "semi-infinite"].crossing("divergence") is not None
+        assert res[wc, "finite"].crossing("divergence") is None
+    with pytest.raises(ValueError, match="wake_end must be one of"):
+        flutter_sweep(speeds, wake_end="open")

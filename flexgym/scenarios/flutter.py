@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexgym.aero.uvlm import WAKE_ENDS
 from flexgym.aircraft.cantilever_wing import CantileverWing, cantilever_aero_map
 from flexgym.aircraft.goland_wing import RHO_GOLAND, build_goland_wing
 from flexgym.aircraft.patil_wing import build_patil_wing
@@ -179,13 +180,15 @@ def clamped_wing_system(speed: float, chordwise_panels: int = 8, wake_chords: fl
 
 
 def _system(w: CantileverWing, speed: float, chordwise_panels: int, wake_chords: float,
-            rho: float, max_dt: float | None) -> MonolithicSystem:  # fmt: skip
+            rho: float, max_dt: float | None,
+            wake_end: str = "semi-infinite") -> MonolithicSystem:  # fmt: skip
     amap = cantilever_aero_map(w, chordwise_panels)
     dt = w.chord / (chordwise_panels * speed)
     if max_dt is not None:
         dt = min(dt, max_dt)
     wake = max(2, int(round(wake_chords * w.chord / (speed * dt))))
-    return build_clamped_system(w.model, amap, speed, rho, dt, wake, tip_node=w.nodes[-1])
+    return build_clamped_system(w.model, amap, speed, rho, dt, wake, tip_node=w.nodes[-1],
+                                wake_end=wake_end)  # fmt: skip
 
 
 def flutter_sweep(
@@ -201,6 +204,7 @@ def flutter_sweep(
     n_modes: int | None = None,
     candidates: int = 8,
     max_phase: float = 0.2,
+    wake_end: str = "semi-infinite",
 ) -> FlutterResult:
     """Follow the lowest ``n_modes`` structural modes of ``wing`` over ``speeds`` (ascending,
     m/s); ``rho``, ``mirrored`` and ``n_modes`` default to the wing's own (:data:`WINGS`).
@@ -211,7 +215,11 @@ def flutter_sweep(
     branch holds the least stable real eigenvalue with structural content (divergence).
     Δt is capped so that ω Δt <= ``max_phase`` for the highest followed mode. The branches
     start from the in-vacuo modes at the first speed: start low enough for them to be still
-    recognisable there (e.g. below ~40 % of the flutter speed on a coarse lattice)."""
+    recognisable there (e.g. below ~40 % of the flutter speed on a coarse lattice).
+    ``wake_end``: the semi-infinite wake (default: ``wake_chords`` of rows ending in a long
+    closing row) or a finite one (``wake_chords`` and nothing beyond; flexgym.aero.uvlm)."""
+    if wake_end not in WAKE_ENDS:
+        raise ValueError(f"wake_end must be one of {WAKE_ENDS}, got {wake_end!r}")
     speeds = np.asarray(speeds, dtype=float)
     if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0) or speeds[0] <= 0:
         raise ValueError("speeds must be at least two ascending positive values")
@@ -227,7 +235,7 @@ def flutter_sweep(
     out = np.empty((speeds.size, n_modes + 1), dtype=complex)
     corr, dts = np.zeros((speeds.size, n_modes)), np.zeros(speeds.size)
     for i, v in enumerate(speeds):
-        system = _system(w, v, chordwise_panels, wake_chords, rho, max_dt)
+        system = _system(w, v, chordwise_panels, wake_chords, rho, max_dt, wake_end)
         dts[i] = system.dt
         q = system.blocks["q"]
         taken: list[complex] = []
@@ -272,5 +280,6 @@ def flutter_sweep(
                       stacklevel=2)  # fmt: skip
     settings = dict(wing=wing, chordwise_panels=chordwise_panels, wake_chords=wake_chords,
                     n_elements=n_elements, sigma=sigma, mirrored=mirrored, n_modes=n_modes,
-                    max_dt=max_dt, in_vacuo_frequencies=freqs.tolist())  # fmt: skip
+                    max_dt=max_dt, in_vacuo_frequencies=freqs.tolist(),
+                    wake_end=wake_end)  # fmt: skip
     return FlutterResult(speeds, out, rho, settings, corr)
