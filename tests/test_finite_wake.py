@@ -39,7 +39,8 @@ def test_two_dimensional_lumped_vortex_with_finite_wake(length):
     vortex -Γ at 5c/4 + L.  The boundary condition at 3c/4 gives
     Γ / Γ_∞ = 1 / (1 + c / (c + 2 L)) (Katz & Plotkin 2001 Sec. 5.2 with the starting vortex
     added).  Mid-span circulation of an AR = 400 wing (uniform spanwise panels, 40 of them):
-    its deficit 1 - Γ/Γ_∞ within 3 % of the 2-D deficit (the rest is the finite span)."""
+    its deficit 1 - Γ/Γ_∞ within 3 % of the 2-D deficit (measured 0.5-2.5 % for L = 0.5-4 c;
+    the rest is the finite span: at AR = 1600, 160 panels, 0.1-0.8 %)."""
     b, n = 400.0, 40
     surf, R, C = flat_wing("w", b, 1.0, 1, n, elastic_axis=0.0, span_spacing="uniform")
     X = surf.vertices(R, C)
