@@ -5,10 +5,11 @@
 
 The yml entry (``agents/hyperparams/<algo>.yml``, key = env id) is read as RL Zoo reads it:
 ``n_envs``, ``n_timesteps``, ``policy``, ``normalize`` (bool or a dict string for VecNormalize),
-``env_wrapper`` (a dotted class path or a list of them), ``policy_kwargs`` (a dict string) and
-the rest passed to the algorithm; ``lin_<x>`` values become linear schedules. Every env is
-wrapped in a Monitor recording the task metrics (``INFO_KEYWORDS``); an EvalCallback scores the
-deterministic policy on a separate env during training. Written to ``--out``: ``model.zip``,
+``env_wrapper`` (a dotted class path or a list of them), ``env_kwargs`` and ``policy_kwargs``
+(dict strings) and the rest passed to the algorithm; ``lin_<x>`` values become linear
+schedules. Every env is wrapped in a Monitor recording the task metrics (``INFO_KEYWORDS``); a
+ValidationCallback scores the deterministic policy on fixed validation episodes during training
+and keeps the best checkpoint in ``best/``. Written to ``--out``: ``model.zip``,
 ``vecnormalize.pkl``, ``config.json`` (the exact configuration, wall time, steps/s),
 ``monitor.csv`` files, ``evaluations.npz``, ``learning_curve.csv`` and ``learning_curve.png``.
 """
@@ -20,6 +21,7 @@ import importlib
 import json
 import platform
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +33,72 @@ from flexgym import provenance
 
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac")
+
+
+#: validation episodes (checkpoint selection) use seeds VALIDATION_SEED + k, the same at every
+#: evaluation of every run; training sub-envs start from seeds seed + i (i < n_envs, seed < 100)
+#: and the evaluation (agents.study.EVAL_SEED) from 1000 + k
+VALIDATION_SEED = 10_000
+#: the folder of a run holding its validation-selected checkpoint (best_model.zip and the
+#: VecNormalize statistics it was validated with)
+BEST = "best"
+
+
+def _validation_classes():
+    """ValidationCallback and SaveNormalization (built on first use: SB3 imports torch)."""
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+    class ValidationCallback(EvalCallback):
+        """EvalCallback scoring every checkpoint on the same validation episodes: the eval env
+        is re-seeded with ``validation_seed`` before each evaluation."""
+
+        def __init__(self, eval_env, validation_seed: int, **kwargs) -> None:
+            super().__init__(eval_env, **kwargs)
+            self.validation_seed = int(validation_seed)
+            self.best_step: int | None = None
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self.eval_env.seed(self.validation_seed)
+                best = self.best_mean_reward
+                keep = super()._on_step()
+                if self.best_mean_reward > best:
+                    self.best_step = int(self.num_timesteps)
+                return keep
+            return super()._on_step()
+
+        def selection(self) -> dict:
+            """What was selected: the step and mean validation return of the best checkpoint."""
+            last = self.validation_seed + self.n_eval_episodes - 1
+            return {"seeds": [self.validation_seed, last],
+                    "episodes": self.n_eval_episodes, "best_step": self.best_step,
+                    "best_mean_return": float(self.best_mean_reward)}  # fmt: skip
+
+    class SaveNormalization(BaseCallback):
+        """On a new best checkpoint: save the VecNormalize statistics it was validated with."""
+
+        def __init__(self, path: Path) -> None:
+            super().__init__()
+            self.path = Path(path)
+
+        def _on_step(self) -> bool:
+            norm = self.model.get_vec_normalize_env()
+            if norm is not None:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                norm.save(str(self.path))
+            return True
+
+    class Relay(BaseCallback):
+        """After each validation: hand (steps, mean return) to a function; False stops."""
+
+        def __init__(self, function: Callable[[int, float], bool]) -> None:
+            super().__init__()
+            self.function = function
+
+        def _on_step(self) -> bool:
+            return bool(self.function(int(self.num_timesteps), float(self.parent.last_mean_reward)))
+
+    return ValidationCallback, SaveNormalization, Relay
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
@@ -64,6 +132,9 @@ def parse_hyperparams(raw: dict[str, Any]) -> dict[str, Any]:
         "n_envs": int(hp.pop("n_envs", 1)),
         "n_timesteps": int(float(hp.pop("n_timesteps"))),
         "policy": hp.pop("policy", "MlpPolicy"),
+        # RL Zoo's env_kwargs (a dict, or a dict literal as a string); the command line's
+        # --env-kwargs go over them
+        "env_kwargs": _literal(hp.pop("env_kwargs", {})),
     }
     normalize = hp.pop("normalize", False)
     if isinstance(normalize, str):
@@ -84,6 +155,10 @@ def parse_hyperparams(raw: dict[str, Any]) -> dict[str, Any]:
             hp[key] = int(hp[key])
     out["algo_kwargs"] = hp
     return out
+
+
+def _literal(value):
+    return eval(value, {"dict": dict}) if isinstance(value, str) else dict(value)
 
 
 def make_env_factory(
@@ -159,36 +234,49 @@ def train(
     fidelity: str = "modal-linear",
     n_timesteps: int | None = None,
     env_kwargs: dict[str, Any] | None = None,
-    n_evaluations: int = 5,
-    eval_episodes: int = 3,
+    n_evaluations: int = 20,
+    eval_episodes: int = 10,
     hyperparams_file: str | Path | None = None,
     tensorboard: str | None = None,
+    hyperparams: dict[str, Any] | None = None,
+    after_validation: Callable[[int, float], bool] | None = None,
 ) -> dict[str, Any]:
-    """Train and save one agent; returns the config written to ``out/config.json``."""
+    """Train and save one agent; returns the config written to ``out/config.json``.
+
+    ``hyperparams``: an RL Zoo entry given directly (instead of the file's); ``after_validation``
+    is called with (env steps, mean validation return) after each validation and stops the
+    run by returning False (the Optuna pruner of agents.tune)."""
     import stable_baselines3 as sb3
     import torch
-    from stable_baselines3.common.callbacks import EvalCallback
 
+    ValidationCallback, SaveNormalization, Relay = _validation_classes()
     torch.set_num_threads(1)  # one core per run: the machine is shared
     stamp = provenance.commit_stamp(Path(__file__).resolve().parents[1])  # before writing
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    raw = load_hyperparams(algo, env_id, hyperparams_file)
+    raw = dict(hyperparams) if hyperparams is not None else load_hyperparams(algo, env_id,
+                                                                             hyperparams_file)
     hp = parse_hyperparams(raw)
     steps = int(n_timesteps) if n_timesteps is not None else hp["n_timesteps"]
-    kwargs = {**fidelity_kwargs(fidelity), **(env_kwargs or {})}
+    kwargs = {**fidelity_kwargs(fidelity), **hp["env_kwargs"], **(env_kwargs or {})}
     venv = make_vec(env_id, hp["n_envs"], seed, kwargs, hp["env_wrapper"], out, hp["normalize"],
                     native=hp["native_vec_env"])  # fmt: skip
+    # the validation episodes: the same seeds at every evaluation (one sub-env per episode
+    # through the native env, so episode k always has seed VALIDATION_SEED + k)
     eval_env = make_vec(
-        env_id, 1, seed + 10_000, kwargs, hp["env_wrapper"], None, hp["normalize"], training=False,
-        vec_monitor=hp["native_vec_env"],
+        env_id, eval_episodes if hp["native_vec_env"] else 1, VALIDATION_SEED, kwargs,
+        hp["env_wrapper"], None, hp["normalize"], training=False, native=hp["native_vec_env"],
     )
     freq = max(1, steps // (n_evaluations * hp["n_envs"]))
-    callback = EvalCallback(
+    callback = ValidationCallback(
         eval_env,
+        validation_seed=VALIDATION_SEED,
         n_eval_episodes=eval_episodes,
         eval_freq=freq,
         log_path=str(out),
+        best_model_save_path=str(out / BEST),
+        callback_on_new_best=SaveNormalization(out / BEST / "vecnormalize.pkl"),
+        callback_after_eval=Relay(after_validation) if after_validation else None,
         deterministic=True,
         verbose=0,
     )
@@ -219,7 +307,9 @@ def train(
         "timesteps_done": int(model.num_timesteps),
         "wall_time_s": round(wall, 1),
         "steps_per_s": round(model.num_timesteps / wall, 1),
-        "eval": {"n_evaluations": n_evaluations, "episodes": eval_episodes, "seed": seed + 10_000},
+        "eval": {"n_evaluations": n_evaluations, "episodes": eval_episodes,
+                 "seed": VALIDATION_SEED},  # fmt: skip
+        "validation": callback.selection(),
         "versions": _versions(),
         "machine": platform.node(),
         **stamp,
@@ -280,8 +370,10 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--out", required=True)
     p.add_argument("-n", "--n-timesteps", type=int, default=None)
     p.add_argument("--env-kwargs", nargs="*", default=[])
-    p.add_argument("--n-evaluations", type=int, default=5)
-    p.add_argument("--eval-episodes", type=int, default=3)
+    p.add_argument("--n-evaluations", type=int, default=20,
+                   help="validations during training (checkpoint selection)")
+    p.add_argument("--eval-episodes", type=int, default=10,
+                   help=f"validation episodes per evaluation, seeds {VALIDATION_SEED} + k")
     p.add_argument("--conf-file", default=None)
     p.add_argument("--tensorboard-log", default=None)
     p.add_argument(

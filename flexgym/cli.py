@@ -260,10 +260,12 @@ def _stability(args: argparse.Namespace) -> int:
     system, modes = hale_stability(
         args.sigma, args.pdih, n_elements_semispan=args.elements, chordwise_panels=args.panels,
         dt=args.dt, speed=args.speed, wake_panels=args.wake_panels, k=args.eigenvalues,
+        wake_end=args.wake_end,
     )  # fmt: skip
     print(f"HALE sigma = {args.sigma}, pdih = {args.pdih}, V = {args.speed} m/s: monolithic "
           f"system of {system.n_states} states ({args.elements} elements per semi-span, "
-          f"M = {args.panels}, {args.wake_panels} wake rows, dt = {args.dt} s), "
+          f"M = {args.panels}, {args.wake_panels} wake rows ({args.wake_end}), "
+          f"dt = {args.dt} s), "
           f"{len(modes)} modes near z = 1 in {time.perf_counter() - t0:.1f} s")  # fmt: skip
     print(mode_table(modes))
     if args.convergence:
@@ -305,6 +307,7 @@ def _print_convergence(args: argparse.Namespace, modes) -> None:
     _, fine = hale_stability(
         args.sigma, args.pdih, n_elements_semispan=args.elements, chordwise_panels=args.panels,
         dt=args.dt / 2, speed=args.speed, wake_panels=2 * args.wake_panels, k=args.eigenvalues,
+        wake_end=args.wake_end,
     )  # fmt: skip
     by_name = {m.name: m for m in fine}
     print(f"discretization error: each flight mode at dt = {args.dt:g} s against dt = "
@@ -336,10 +339,12 @@ def _flutter(args: argparse.Namespace) -> int:
     mirrored = None if args.root == "default" else args.root == "symmetry"
     res = flutter_sweep(speeds, wing=args.wing, chordwise_panels=args.panels,
                         wake_chords=args.wake_chords, n_elements=args.elements, sigma=args.sigma,
-                        mirrored=mirrored, rho=args.rho, max_phase=args.max_phase)  # fmt: skip
+                        mirrored=mirrored, rho=args.rho, max_phase=args.max_phase,
+                        wake_end=args.wake_end)  # fmt: skip
     root = "symmetry plane" if res.settings["mirrored"] else "free"
     print(f"{args.wing} wing sigma = {args.sigma}, {args.elements} elements, M = {args.panels}, "
-          f"wake {args.wake_chords:g} chords, root {root}, rho = {res.rho} kg/m^3")  # fmt: skip
+          f"wake {args.wake_chords:g} chords ({args.wake_end}), root {root}, "
+          f"rho = {res.rho} kg/m^3")  # fmt: skip
     for v, lam in zip(res.speeds, res.critical):
         print(f"  V = {v:6.2f} m/s  least-stable lambda = {lam.real:+9.4f} {lam.imag:+9.4f}j")
     print(f"flutter: {res.describe('flutter')}; divergence: {res.describe('divergence')}")
@@ -369,6 +374,15 @@ def _semispan_elements(q: argparse.ArgumentParser, minimum: int, help_text: str)
                    help=help_text)  # fmt: skip
     q.add_argument("--elements", dest="elements", type=_count(minimum), action=_RenamedOption,
                    new="--elements-semispan", help=argparse.SUPPRESS)  # fmt: skip
+
+
+def _wake_end_option(parser: argparse.ArgumentParser) -> None:
+    """``--wake-end`` (flexgym.aero.uvlm.WAKE_ENDS; not imported here: the CLI starts light)."""
+    parser.add_argument("--wake-end", choices=("semi-infinite", "finite"),
+                        default="semi-infinite",
+                        help="semi-infinite (default: the oldest row is a long closing row) or "
+                        "finite (the wake ends after its rows, as in codes that truncate it)",
+                        )  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -421,6 +435,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--panels", type=_count(1), default=4, help="chordwise panels M (>= 1)")
     q.add_argument("--wake-panels", type=_count(2), default=None,
                    help="wake rows (>= 2; default: a 30-chord wake)")  # fmt: skip
+    _wake_end_option(q)
     q.add_argument("--dt", type=_positive, default=None,
                    help="time step (s, > 0; default c/(M V): 1/120 s at M = 4, 30 m/s)")
     q.add_argument("--eigenvalues", type=_count(4), default=50,
@@ -443,6 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "free for Patil, symmetry for Goland")  # fmt: skip
     q.add_argument("--panels", type=_count(1), default=8, help="chordwise panels M (>= 1)")
     q.add_argument("--wake-chords", type=_positive, default=20.0, help="wake length (chords)")
+    _wake_end_option(q)
     q.add_argument("--rho", type=_positive, default=None,
                    help="air density (kg/m^3, > 0; default the wing's own)")  # fmt: skip
     q.add_argument("--max-phase", type=_positive, default=0.2,

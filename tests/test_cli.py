@@ -154,6 +154,23 @@ def test_flutter_takes_the_density_and_the_time_step_cap(capsys):
         main([*argv[:2], "5:40:5", *argv[3:], "--max-phase", "1000"])
 
 
+def test_flutter_takes_the_wake_end(capsys):
+    """``--wake-end finite`` reaches the sweep: printed, and the crossing is flutter_sweep's
+    with the finite wake, which differs from the semi-infinite wake's at 2 chords."""
+    from flexgym.scenarios.flutter import flutter_sweep
+
+    argv = ["flutter", "--speeds", "26:36:2", "--elements", "4", "--panels", "2",
+            "--wake-chords", "2", "--wake-end", "finite"]  # fmt: skip
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "wake 2 chords (finite)" in text
+    kw = dict(chordwise_panels=2, wake_chords=2.0, n_elements=4)
+    speeds = np.arange(26.0, 37.0, 2.0)
+    finite = flutter_sweep(speeds, wake_end="finite", **kw).describe("flutter")
+    assert finite != flutter_sweep(speeds, **kw).describe("flutter")
+    assert f"flutter: {finite}" in text
+
+
 def test_stability_prints_modes_and_plot(tmp_path, capsys):
     """Smoke run of ``flexgym stability`` on a small HALE; the table's first flight-dynamics
     rows are the library's own modes (reference: hale_stability with the same arguments)."""
@@ -344,3 +361,29 @@ def test_rollout_defaults_to_the_ids_fidelity(tmp_path, capsys, monkeypatch):
     assert "aero reduced" in capsys.readouterr().out
     assert main(["rollout", "flexgym/RollRecovery-v0", *base]) == 0
     assert "aero nonlinear" in capsys.readouterr().out
+
+
+def test_stability_takes_the_wake_end(tmp_path, capsys):
+    """``--wake-end finite`` reaches the trim and the system (reference: hale_stability with a
+    finite wake, whose Dutch roll differs from the semi-infinite wake's); its choices are the
+    solver's."""
+    from flexgym.aero.uvlm import WAKE_ENDS
+    from flexgym.cli import UsageError, build_parser
+    from flexgym.scenarios.hale import hale_stability
+
+    for end in WAKE_ENDS:
+        assert build_parser().parse_args(["stability", "--wake-end", end]).wake_end == end
+    assert build_parser().parse_args(["stability"]).wake_end == "semi-infinite"
+    with pytest.raises(UsageError, match="invalid choice: 'none'"):
+        build_parser().parse_args(["stability", "--wake-end", "none"])
+    args = ["--sigma", "25", "--elements-semispan", "4", "--wake-panels", "8", "--dt", "0.05",
+            "--eigenvalues", "16", "--wake-end", "finite"]  # fmt: skip
+    assert main(["stability", *args, "--output", str(tmp_path / "st")]) == 0
+    text = capsys.readouterr().out
+    assert "8 wake rows (finite)" in text
+    kw = dict(n_elements_semispan=4, wake_panels=8, k=16)
+    _, finite = hale_stability(25.0, 0.25, wake_end="finite", **kw)
+    _, semi = hale_stability(25.0, 0.25, **kw)
+    dutch = [next(m for m in ms if m.name == "Dutch roll").eigenvalue for ms in (finite, semi)]
+    assert abs(dutch[0] - dutch[1]) > 1e-4
+    assert f"{dutch[0].real:11.5f} {dutch[0].imag:11.5f}" in text
