@@ -37,8 +37,8 @@ from flexgym.linear.equilibration import equilibration
 from flexgym.linear.monolithic import MonolithicSystem
 from flexgym.threads import limited
 
-__all__ = ["Mode", "StabilityError", "discrete_eigenvalues", "modes", "mode_table",
-           "plot_modes"]  # fmt: skip
+__all__ = ["Mode", "StabilityError", "discrete_eigenvalues", "frozen_shape_system", "modes",
+           "mode_table", "plot_modes"]  # fmt: skip
 
 
 class StabilityError(RuntimeError):
