@@ -266,7 +266,9 @@ def _mac(a: np.ndarray, b: np.ndarray) -> float:
     return float(abs(a.conj() @ b) ** 2 / den) if den > 0 else 0.0
 
 
-def frozen_shape_system(system: MonolithicSystem, factor: float = FROZEN_STIFFENING):
+def frozen_shape_system(
+    system: MonolithicSystem, factor: float = FROZEN_STIFFENING
+) -> MonolithicSystem:
     """The same linearization with the elastic stiffness (K_SS, the trimmed shape's tangent)
     multiplied by ``factor``: the aircraft frozen in its trimmed shape, whose flight modes are
     those of a rigid aircraft (the elastic ones move out of the slow region, x √factor)."""
