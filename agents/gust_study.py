@@ -1,0 +1,349 @@
+"""The gust references of issue 20 on GustLoadAlleviation-v1 (medium): designs, evaluation, bound.
+
+Every controller flies the same episodes of ``flexgym/GustLoadAlleviation-v1`` at the medium
+level (1-cos gusts of 10-120 m, 1-3 m/s, up and down) at the study's settings (Δt = 0.05 s, one
+simulation step per action: agents.lqg.STUDY), with the open-loop reference on, so each episode
+gives its peak root-moment reduction. The protocol (agents/study.py, the RL issue): designs are
+tuned on the training seeds 0-35 only; the evaluation flies seeds 1000-1029.
+
+Parts (``--part``, each reads what the earlier ones wrote to agents/results/gust_study.json):
+
+* ``design``: on the training seeds at modal-reduced, (1) the three-gain static law
+  (root moment, α vane and load factor to both flaps: :func:`three_gain_law`) by Nelder-Mead
+  from the one-gain root-moment law; (2) the LQG of agents.lqg without and with preview: a grid
+  over the root-moment weight and the gust filter's correlation length at r = 1, then a sweep
+  of the control weight r at the grid's best (the effort-performance front); (3) the MPC of
+  agents.mpc without and with preview at the LQG's weights.
+* ``evaluate``: every design, the open loop, the shipped v0 gust laws (root-moment,
+  tuned-feedback) and the shipped PPO seeds trained at modal-reduced (v0 medium) on the
+  evaluation seeds at modal-reduced and modal-linear, with the LP bound of agents.gust_bound
+  (with preview, from the gust's arrival) on the same 30 gusts.
+* ``truth``: the best designs on the first ``--truth-episodes`` evaluation gusts at the truth
+  (structure and aerodynamics nonlinear) and at modal-reduced on the same gusts.
+* ``plot``: docs/figures/pareto_gust.png from the results.
+
+Run ``python -m agents.gust_study`` (all parts; about 40 minutes on 2 cores) or one ``--part``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from agents import lqg
+from agents.classical import LinearFeedback, output_feedback
+from agents.study import EVAL_SEED, ROOT
+
+RESULTS = ROOT / "agents" / "results" / "gust_study.json"
+FIGURE = ROOT / "docs" / "figures" / "pareto_gust.png"
+TRAINING_SEEDS = tuple(range(36))
+EVAL_SEEDS = tuple(range(EVAL_SEED, EVAL_SEED + 30))
+LEVEL = "medium"
+#: the LQG grid (root-moment weight, gust correlation length m) and the control-weight sweep
+MOMENT_WEIGHTS = (10.0, 30.0, 100.0)
+GUST_SCALES = (5.0, 10.0, 20.0)
+R_SWEEP = (0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0)
+#: the three-gain law's gains: (k_M on mean ΔM, k_α, k_n) to both flaps, observation units
+THREE_GAINS = ("k_M", "k_alpha", "k_n")
+V0_LAWS = ("root-moment", "tuned-feedback")
+V0_TRAINED = ROOT / "agents" / "trained" / "flexgym-GustLoadAlleviation-v0"
+
+
+def three_gain_law(gains, info: dict | None = None) -> LinearFeedback:
+    """Both flaps a_f = −(k_M mean ΔM_root + k_α α + k_n Δn_z), elevator at trim: the
+    simplest gust law of issue 20 (agents.classical.output_feedback with the other gains 0)."""
+    k_m, k_a, k_n = (float(g) for g in gains)
+    law = output_feedback((k_m, k_a, k_n, 0.0, 0.0, 0.0))
+    law.info = info or dict(zip(THREE_GAINS, (k_m, k_a, k_n)))
+    return law
+
+
+def fly(env, controller, seed: int) -> dict:
+    """One episode of seed ``seed``: reduction, peak, effort (mean |a|²/3 over the steps),
+    return, termination, the gust and the controller's mean compute time per step (ms)."""
+    obs, _ = env.reset(seed=seed)
+    if hasattr(controller, "reset"):
+        controller.reset()
+    total, effort, steps, clock, done = 0.0, 0.0, 0, 0.0, False
+    while not done:
+        t0 = time.perf_counter()
+        a = np.asarray(controller(obs), dtype=float)
+        clock += time.perf_counter() - t0
+        a = np.clip(a, -1.0, 1.0)
+        obs, r, term, trunc, info = env.step(a)
+        total += r
+        effort += float(a @ a) / a.size
+        steps += 1
+        done = term or trunc
+    return {"seed": seed, "gust_length": info["gust_length"],
+            "gust_amplitude": info["gust_amplitude"], "reduction": info["root_bending_reduction"],
+            "peak": info["peak_root_bending_increment"],
+            "open_loop_peak": info["open_loop_peak_root_bending_increment"], "return": total,
+            "effort": effort / steps, "termination": info["termination"],
+            "ms_per_step": 1e3 * clock / steps}  # fmt: skip
+
+
+def summarize(rows: list[dict]) -> dict:
+    red = np.array([r["reduction"] for r in rows])
+    return {"mean_reduction": float(red.mean()), "min_reduction": float(red.min()),
+            "success_rate": float(np.mean([r["reduction"] >= 0.5 and r["termination"] is None
+                                           for r in rows])),
+            "mean_effort": float(np.mean([r["effort"] for r in rows])),
+            "mean_return": float(np.mean([r["return"] for r in rows])),
+            "departures": int(sum(r["termination"] is not None for r in rows)),
+            "ms_per_step": float(np.mean([r["ms_per_step"] for r in rows])),
+            "episodes": len(rows)}  # fmt: skip
+
+
+def evaluate(env, controller, seeds) -> dict:
+    rows = [fly(env, controller, s) for s in seeds]
+    return {**summarize(rows), "episodes_detail": rows}
+
+
+# ---- designs -----------------------------------------------------------------------------------
+def tune_three_gain(env, seeds=TRAINING_SEEDS, max_evaluations: int = 60) -> tuple[list, dict]:
+    """Nelder-Mead (scipy) on the mean reduction over ``seeds``, from the one-gain law
+    (k_M = 0.5, the shipped v0 design) with first steps of 0.25; a departure costs 10."""
+    from scipy.optimize import minimize
+
+    history = []
+
+    def score(gains) -> float:
+        s = summarize([fly(env, three_gain_law(gains), seed) for seed in seeds])
+        history.append({"gains": [float(g) for g in gains], **s})
+        print(f"  three-gain {np.round(gains, 3)}: {100 * s['mean_reduction']:.1f} %", flush=True)
+        return -s["mean_reduction"] + 10.0 * s["departures"]
+
+    x0 = np.array([0.5, 0.0, 0.0])
+    simplex = np.vstack([x0, x0 + 0.25 * np.eye(3)])
+    res = minimize(score, x0, method="Nelder-Mead",
+                   options={"maxfev": max_evaluations, "initial_simplex": simplex})  # fmt: skip
+    best = max((h for h in history if h["departures"] == 0), key=lambda h: h["mean_reduction"])
+    return best["gains"], {"history": history, "message": str(res.message),
+                           "evaluations": len(history), "training": best}  # fmt: skip
+
+
+def lqg_kwargs(design: dict) -> dict:
+    return {k: design[k] for k in ("r", "gust_scale", "moment_weight", "preview")}
+
+
+def design_lqg_family(model: dict, envs: dict, seeds=TRAINING_SEEDS) -> dict:
+    """Per preview option: the grid at r = 1, its best, the r sweep there (all on ``seeds``)."""
+    out = {}
+    for preview in (False, True):
+        env = envs[preview]
+        grid = []
+        for mw in MOMENT_WEIGHTS:
+            for gs in GUST_SCALES:
+                kw = {"r": 1.0, "gust_scale": gs, "moment_weight": mw, "preview": preview}
+                s = summarize([fly(env, lqg.design_lqg(model, **kw), seed) for seed in seeds])
+                grid.append({**kw, **s})
+                print(f"  LQG preview={preview} w_M={mw:g} ℓ={gs:g}: "
+                      f"{100 * s['mean_reduction']:.1f} %", flush=True)  # fmt: skip
+        best = max((g for g in grid if g["departures"] == 0), key=lambda g: g["mean_reduction"])
+        sweep = []
+        for r in R_SWEEP:
+            kw = {**lqg_kwargs(best), "r": r}
+            s = summarize([fly(env, lqg.design_lqg(model, **kw), seed) for seed in seeds])
+            sweep.append({**kw, **s})
+            print(f"  LQG preview={preview} r={r:g}: {100 * s['mean_reduction']:.1f} %, "
+                  f"effort {s['mean_effort']:.4f}", flush=True)  # fmt: skip
+        chosen = max((g for g in sweep if g["departures"] == 0), key=lambda g: g["mean_reduction"])
+        out["preview" if preview else "no_preview"] = {"grid": grid, "sweep": sweep,
+                                                       "chosen": lqg_kwargs(chosen)}  # fmt: skip
+    return out
+
+
+def part_design(data: dict) -> dict:
+    model = lqg.load_model()
+    envs = {p: lqg.make_env("modal-reduced", open_loop_reference=True, gust_preview=p,
+                            difficulty=LEVEL) for p in (False, True)}  # fmt: skip
+    gains, tuning = tune_three_gain(envs[False])
+    data["three_gain"] = {"gains": dict(zip(THREE_GAINS, gains)), **tuning}
+    data["lqg"] = design_lqg_family(model, envs)
+    return data
+
+
+# ---- evaluation ---------------------------------------------------------------------------------
+def controllers(data: dict, model: dict) -> dict[str, tuple[object, bool]]:
+    """name -> (controller, needs the preview observation)."""
+    from agents.policies import RLPolicy
+
+    out: dict[str, tuple[object, bool]] = {
+        "open-loop": (output_feedback(np.zeros(6)), False)}  # fmt: skip
+    for name in V0_LAWS:
+        out[name] = (LinearFeedback.load(V0_TRAINED / "classical" / f"{name}.json"), False)
+    out["three-gain"] = (three_gain_law(list(data["three_gain"]["gains"].values())), False)
+    for key, fam in data["lqg"].items():
+        for row in fam["sweep"]:
+            name = f"lqg-{key}-r{row['r']:g}"
+            out[name] = (lqg.design_lqg(model, **lqg_kwargs(row)), row["preview"])
+    for seed in range(3):
+        run = V0_TRAINED / f"ppo-modal-reduced-seed{seed}"
+        out[f"ppo-v0-modal-reduced-seed{seed}"] = (RLPolicy(run), False)
+    return out
+
+
+def lp_bound(fidelity: str, seeds) -> dict:
+    """agents.gust_bound's two bounds on the gusts of ``seeds`` (v1 medium, study settings)."""
+    from agents import gust_bound
+
+    env = lqg.make_env(fidelity, difficulty=LEVEL)
+    steps = int(round(env.unwrapped.time_limit / env.unwrapped.dt))
+    pulses = gust_bound.pulse_responses(env, steps)
+    calm = gust_bound.fly(env, np.zeros((steps, 2)), gust_bound.CALM)
+    rows = []
+    for seed in seeds:
+        env.reset(seed=seed)
+        g = env.unwrapped.gust_parameters
+        rows.append(gust_bound.gust_bound(env, pulses, calm,
+                                          (g["gust_length"], g["gust_amplitude"])))  # fmt: skip
+    return {"gusts": rows,
+            **{f"mean_{k}": float(np.mean([r[k]["reduction"] for r in rows]))
+               for k in ("preview", "from_arrival")},
+            **{f"mean_{k}_flown": float(np.mean([r[k]["flown_reduction"] for r in rows]))
+               for k in ("preview", "from_arrival")}}  # fmt: skip
+
+
+def part_evaluate(data: dict, fidelities=("modal-reduced", "modal-linear")) -> dict:
+    model = lqg.load_model()
+    ctl = controllers(data, model)
+    data["evaluation"] = {}
+    for fid in fidelities:
+        envs = {p: lqg.make_env(fid, open_loop_reference=True, gust_preview=p,
+                                difficulty=LEVEL) for p in (False, True)}  # fmt: skip
+        cells = {}
+        for name, (c, preview) in ctl.items():
+            cells[name] = evaluate(envs[preview], c, EVAL_SEEDS)
+            print(f"{fid} {name}: {100 * cells[name]['mean_reduction']:.1f} % (min "
+                  f"{100 * cells[name]['min_reduction']:.1f}), effort "
+                  f"{cells[name]['mean_effort']:.4f}, {cells[name]['ms_per_step']:.2f} ms/step",
+                  flush=True)  # fmt: skip
+        data["evaluation"][fid] = {"controllers": cells, "lp_bound": lp_bound(fid, EVAL_SEEDS)}
+        b = data["evaluation"][fid]["lp_bound"]
+        print(f"{fid} LP bound: preview {100 * b['mean_preview']:.1f} %, from arrival "
+              f"{100 * b['mean_from_arrival']:.1f} %", flush=True)  # fmt: skip
+    return data
+
+
+def best_names(data: dict) -> list[str]:
+    """The controllers flown at the truth: the shipped tuned law, the three-gain law, the
+    chosen LQG (without, with preview) and the MPCs if designed."""
+    names = ["tuned-feedback", "three-gain"]
+    for key, fam in data["lqg"].items():
+        names.append(f"lqg-{key}-r{fam['chosen']['r']:g}")
+    return names
+
+
+def part_truth(data: dict, episodes: int) -> dict:
+    model = lqg.load_model()
+    ctl = controllers(data, model)
+    seeds = EVAL_SEEDS[:episodes]
+    data["truth"] = {"seeds": list(seeds), "fidelities": {}}
+    for fid in ("modal-reduced", "nonlinear-nonlinear"):
+        envs = {p: lqg.make_env(fid, open_loop_reference=True, gust_preview=p,
+                                difficulty=LEVEL) for p in (False, True)}  # fmt: skip
+        cells = {}
+        for name in best_names(data):
+            c, preview = ctl[name]
+            cells[name] = evaluate(envs[preview], c, seeds)
+            print(f"{fid} {name}: {100 * cells[name]['mean_reduction']:.1f} %", flush=True)
+        data["truth"]["fidelities"][fid] = cells
+    return data
+
+
+# ---- the figure ---------------------------------------------------------------------------------
+def plot(data: dict, path: Path = FIGURE) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ev = data["evaluation"]["modal-reduced"]
+    cells = ev["controllers"]
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for key, label, color in (("no_preview", "LQG, no preview", "C0"),
+                              ("preview", "LQG, preview", "C1")):  # fmt: skip
+        pts = [cells[f"lqg-{key}-r{row['r']:g}"] for row in data["lqg"][key]["sweep"]]
+        ax.plot(
+            [p["mean_effort"] for p in pts],
+            [100 * p["mean_reduction"] for p in pts],
+            "o-",
+            color=color,
+            label=f"{label} (r = {R_SWEEP[0]:g}-{R_SWEEP[-1]:g})",
+        )
+    marks = {"root-moment": "s", "tuned-feedback": "D", "three-gain": "^"}
+    for name, m in marks.items():
+        c = cells[name]
+        ax.plot(c["mean_effort"], 100 * c["mean_reduction"], m, color="k", label=name)
+    for name in (n for n in cells if n.startswith("mpc")):
+        c = cells[name]
+        ax.plot(c["mean_effort"], 100 * c["mean_reduction"], "*", ms=12, label=name)
+    ppo = [cells[n] for n in cells if n.startswith("ppo")]
+    ax.plot(
+        [p["mean_effort"] for p in ppo],
+        [100 * p["mean_reduction"] for p in ppo],
+        "x",
+        color="C3",
+        ms=9,
+        label="PPO (v0, modal-reduced seeds)",
+    )
+    for key, ls in (("preview", "--"), ("from_arrival", ":")):
+        ax.axhline(
+            100 * ev["lp_bound"][f"mean_{key}"],
+            color="grey",
+            ls=ls,
+            label=f"LP bound, {key.replace('_', ' ')}",
+        )
+    ax.set_xscale("log")
+    ax.set_xlabel("effort: mean |a|²/3 per step")
+    ax.set_ylabel("mean peak root-moment reduction (%)")
+    ax.set_title("GustLoadAlleviation-v1 medium, 30 evaluation gusts, modal-reduced")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    print(f"wrote {path}")
+
+
+def main(argv: list[str] | None = None) -> dict:
+    from flexgym import provenance
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=("all", "design", "evaluate", "truth", "plot"),
+                    default="all")  # fmt: skip
+    ap.add_argument("--truth-episodes", type=int, default=5)
+    provenance.add_dirty_option(ap)
+    args = ap.parse_args(argv)
+    data = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    if args.part == "plot":
+        plot(data)
+        return data
+    prov = provenance.start(ROOT, args.allow_dirty)
+    parts = ("design", "evaluate", "truth") if args.part == "all" else (args.part,)
+    for part in parts:
+        t0 = time.perf_counter()
+        if part == "design":
+            data = part_design(data)
+        elif part == "evaluate":
+            data = part_evaluate(data)
+        else:
+            data = part_truth(data, args.truth_episodes)
+        data.setdefault("seconds", {})[part] = time.perf_counter() - t0
+        data.update({"env": lqg.GUST_V1, "level": LEVEL, "settings": lqg.STUDY,
+                     "training_seeds": [TRAINING_SEEDS[0], TRAINING_SEEDS[-1]],
+                     "evaluation_seeds": [EVAL_SEEDS[0], EVAL_SEEDS[-1]]})  # fmt: skip
+        prov.write_json(RESULTS, data)
+        print(f"wrote {RESULTS} ({part})", flush=True)
+    if args.part == "all":
+        plot(data)
+    return data
+
+
+if __name__ == "__main__":
+    main()
