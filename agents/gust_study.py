@@ -13,7 +13,7 @@ Parts (``--part``, each reads what the earlier ones wrote to agents/results/gust
   from the one-gain root-moment law; (2) the LQG of agents.lqg without and with preview: a grid
   over the root-moment weight and the gust filter's correlation length at r = 1, then a sweep
   of the control weight r at the grid's best (the effort-performance front); (3) the MPC of
-  agents.mpc without and with preview at the LQG's weights.
+  agents.mpc without and with preview at the chosen LQG's weights (no search of their own).
 * ``evaluate``: every design, the open loop, the shipped v0 gust laws (root-moment,
   tuned-feedback) and the shipped PPO seeds trained at modal-reduced (v0 medium) on the
   evaluation seeds at modal-reduced and modal-linear, with the LP bound of agents.gust_bound
@@ -50,6 +50,8 @@ R_SWEEP = (0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0)
 #: the three-gain law's gains: (k_M on mean ΔM, k_α, k_n) to both flaps, observation units
 THREE_GAINS = ("k_M", "k_alpha", "k_n")
 V0_LAWS = ("root-moment", "tuned-feedback")
+#: the MPC's horizon (steps of 0.05 s: 1 s, twice the preview's 20 m)
+MPC_HORIZON = 20
 V0_TRAINED = ROOT / "agents" / "trained" / "flexgym-GustLoadAlleviation-v0"
 
 
@@ -85,6 +87,21 @@ def fly(env, controller, seed: int) -> dict:
             "open_loop_peak": info["open_loop_peak_root_bending_increment"], "return": total,
             "effort": effort / steps, "termination": info["termination"],
             "ms_per_step": 1e3 * clock / steps}  # fmt: skip
+
+
+class WithoutPreview:
+    """A controller of the 13 observations flown in the preview env (16: the gust ahead last),
+    so that every controller shares one env and its open-loop references."""
+
+    def __init__(self, controller) -> None:
+        self.controller = controller
+
+    def reset(self) -> None:
+        if hasattr(self.controller, "reset"):
+            self.controller.reset()
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.controller(np.asarray(obs)[:13])
 
 
 def summarize(rows: list[dict]) -> dict:
@@ -182,6 +199,11 @@ def controllers(data: dict, model: dict) -> dict[str, tuple[object, bool]]:
         for row in fam["sweep"]:
             name = f"lqg-{key}-r{row['r']:g}"
             out[name] = (lqg.design_lqg(model, **lqg_kwargs(row)), row["preview"])
+    from agents.mpc import GustMPC
+
+    for key, fam in data["lqg"].items():  # the MPC at the chosen LQG's weights
+        out[f"mpc-{key}"] = (GustMPC(model, horizon=MPC_HORIZON, **fam["chosen"]),
+                             fam["chosen"]["preview"])  # fmt: skip
     for seed in range(3):
         run = V0_TRAINED / f"ppo-modal-reduced-seed{seed}"
         out[f"ppo-v0-modal-reduced-seed{seed}"] = (RLPolicy(run), False)
@@ -209,16 +231,20 @@ def lp_bound(fidelity: str, seeds) -> dict:
                for k in ("preview", "from_arrival")}}  # fmt: skip
 
 
+def preview_env(fidelity: str):
+    """The study's env with the preview observation (every controller flies it)."""
+    return lqg.make_env(fidelity, open_loop_reference=True, gust_preview=True, difficulty=LEVEL)
+
+
 def part_evaluate(data: dict, fidelities=("modal-reduced", "modal-linear")) -> dict:
     model = lqg.load_model()
     ctl = controllers(data, model)
     data["evaluation"] = {}
     for fid in fidelities:
-        envs = {p: lqg.make_env(fid, open_loop_reference=True, gust_preview=p,
-                                difficulty=LEVEL) for p in (False, True)}  # fmt: skip
+        env = preview_env(fid)
         cells = {}
         for name, (c, preview) in ctl.items():
-            cells[name] = evaluate(envs[preview], c, EVAL_SEEDS)
+            cells[name] = evaluate(env, c if preview else WithoutPreview(c), EVAL_SEEDS)
             print(f"{fid} {name}: {100 * cells[name]['mean_reduction']:.1f} % (min "
                   f"{100 * cells[name]['min_reduction']:.1f}), effort "
                   f"{cells[name]['mean_effort']:.4f}, {cells[name]['ms_per_step']:.2f} ms/step",
@@ -235,7 +261,7 @@ def best_names(data: dict) -> list[str]:
     chosen LQG (without, with preview) and the MPCs if designed."""
     names = ["tuned-feedback", "three-gain"]
     for key, fam in data["lqg"].items():
-        names.append(f"lqg-{key}-r{fam['chosen']['r']:g}")
+        names += [f"lqg-{key}-r{fam['chosen']['r']:g}", f"mpc-{key}"]
     return names
 
 
@@ -245,12 +271,11 @@ def part_truth(data: dict, episodes: int) -> dict:
     seeds = EVAL_SEEDS[:episodes]
     data["truth"] = {"seeds": list(seeds), "fidelities": {}}
     for fid in ("modal-reduced", "nonlinear-nonlinear"):
-        envs = {p: lqg.make_env(fid, open_loop_reference=True, gust_preview=p,
-                                difficulty=LEVEL) for p in (False, True)}  # fmt: skip
+        env = preview_env(fid)
         cells = {}
         for name in best_names(data):
             c, preview = ctl[name]
-            cells[name] = evaluate(envs[preview], c, seeds)
+            cells[name] = evaluate(env, c if preview else WithoutPreview(c), seeds)
             print(f"{fid} {name}: {100 * cells[name]['mean_reduction']:.1f} %", flush=True)
         data["truth"]["fidelities"][fid] = cells
     return data

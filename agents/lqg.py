@@ -286,6 +286,15 @@ def augmented(model: dict, gust_scale: float, preview: bool):
     return big, bb, g, np.vstack(rows), c_out, n
 
 
+def state_weight(c_out: np.ndarray, moment_weight: float) -> np.ndarray:
+    """Q = C' W C: the reward's output weights, ``moment_weight`` times on the root moments."""
+    w = np.zeros(c_out.shape[0])
+    for i, v in REWARD_WEIGHTS.items():
+        w[i] = v * (moment_weight if i in M_CHANNELS else 1.0)
+    q = c_out.T @ np.diag(w) @ c_out
+    return 0.5 * (q + q.T)  # symmetric to round-off, as dare asks
+
+
 @dataclass
 class GustLQG:
     """An LQG (H2) gust controller: Kalman filter of the augmented state from the observations,
@@ -338,11 +347,7 @@ def design_lqg(model: dict, r: float = 0.1, gust_scale: float = 30.0, preview: b
     if r <= 0 or gust_scale <= 0:
         raise ValueError(f"r and gust_scale must be positive, got {r!r}, {gust_scale!r}")
     a, b, g, c_meas, c_out, n = augmented(model, gust_scale, preview)
-    w = np.zeros(c_out.shape[0])
-    for i, v in REWARD_WEIGHTS.items():
-        w[i] = v * (moment_weight if i in M_CHANNELS else 1.0)
-    q = c_out.T @ np.diag(w) @ c_out
-    q = 0.5 * (q + q.T)  # symmetric to round-off, as dare asks
+    q = state_weight(c_out, moment_weight)
     k, _, poles = control.dlqr(a, b, q, r * np.eye(2))
     nx = a.shape[0]
     gg = np.hstack([g, np.vstack([model_noise * np.eye(n), np.zeros((nx - n, n))])])
