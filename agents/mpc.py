@@ -93,7 +93,7 @@ class GustMPC:
         lo, hi = self._bounds(f.act)
         self._solver.update(q=self._f @ xk, l=lo, u=hi)
         t0 = time.perf_counter()
-        res = self._solver.solve()
+        res = self._solver.solve(raise_error=False)
         self.solve_ms.append(1e3 * (time.perf_counter() - t0))
         status = res.info.status
         if status not in ("solved", "solved inaccurate"):
