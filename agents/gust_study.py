@@ -19,7 +19,8 @@ Parts (``--part``, each reads what the earlier ones wrote to agents/results/gust
   evaluation seeds at modal-reduced and modal-linear, with the LP bound of agents.gust_bound
   (with preview, from the gust's arrival) on the same 30 gusts.
 * ``truth``: the best designs on the first ``--truth-episodes`` evaluation gusts at the truth
-  (structure and aerodynamics nonlinear) and at modal-reduced on the same gusts.
+  (structure and aerodynamics nonlinear) and at modal-reduced on the same gusts (written to
+  agents/results/gust_study_truth.json, so that it can run beside ``evaluate``).
 * ``plot``: docs/figures/pareto_gust.png from the results.
 
 Run ``python -m agents.gust_study`` (all parts; about 40 minutes on 2 cores) or one ``--part``.
@@ -39,6 +40,8 @@ from agents.classical import LinearFeedback, output_feedback
 from agents.study import EVAL_SEED, ROOT
 
 RESULTS = ROOT / "agents" / "results" / "gust_study.json"
+#: the truth part's results (its own file: it may run beside the evaluation)
+TRUTH_RESULTS = ROOT / "agents" / "results" / "gust_study_truth.json"
 FIGURE = ROOT / "docs" / "figures" / "pareto_gust.png"
 TRAINING_SEEDS = tuple(range(36))
 EVAL_SEEDS = tuple(range(EVAL_SEED, EVAL_SEED + 30))
@@ -266,10 +269,11 @@ def best_names(data: dict) -> list[str]:
 
 
 def part_truth(data: dict, episodes: int) -> dict:
+    """The truth part's results (written to TRUTH_RESULTS) from the designs in ``data``."""
     model = lqg.load_model()
     ctl = controllers(data, model)
     seeds = EVAL_SEEDS[:episodes]
-    data["truth"] = {"seeds": list(seeds), "fidelities": {}}
+    truth = {"seeds": list(seeds), "fidelities": {}}
     for fid in ("modal-reduced", "nonlinear-nonlinear"):
         env = preview_env(fid)
         cells = {}
@@ -277,8 +281,8 @@ def part_truth(data: dict, episodes: int) -> dict:
             c, preview = ctl[name]
             cells[name] = evaluate(env, c if preview else WithoutPreview(c), seeds)
             print(f"{fid} {name}: {100 * cells[name]['mean_reduction']:.1f} %", flush=True)
-        data["truth"]["fidelities"][fid] = cells
-    return data
+        truth["fidelities"][fid] = cells
+    return truth
 
 
 # ---- the figure ---------------------------------------------------------------------------------
@@ -353,12 +357,13 @@ def main(argv: list[str] | None = None) -> dict:
     parts = ("design", "evaluate", "truth") if args.part == "all" else (args.part,)
     for part in parts:
         t0 = time.perf_counter()
-        if part == "design":
-            data = part_design(data)
-        elif part == "evaluate":
-            data = part_evaluate(data)
-        else:
-            data = part_truth(data, args.truth_episodes)
+        if part == "truth":
+            truth = part_truth(data, args.truth_episodes)
+            truth["seconds"] = time.perf_counter() - t0
+            prov.write_json(TRUTH_RESULTS, truth)
+            print(f"wrote {TRUTH_RESULTS}", flush=True)
+            continue
+        data = part_design(data) if part == "design" else part_evaluate(data)
         data.setdefault("seconds", {})[part] = time.perf_counter() - t0
         data.update({"env": lqg.GUST_V1, "level": LEVEL, "settings": lqg.STUDY,
                      "training_seeds": [TRAINING_SEEDS[0], TRAINING_SEEDS[-1]],
