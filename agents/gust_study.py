@@ -350,6 +350,10 @@ def main(argv: list[str] | None = None) -> dict:
     provenance.add_dirty_option(ap)
     args = ap.parse_args(argv)
     data = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    # the commit each part ran at (the file's own stamp is the last part's)
+    commits = data.setdefault("part_commits", {})
+    if "lqg" in data and "git_commit" in data:
+        commits.setdefault("design", data["git_commit"])
     if args.part == "plot":
         plot(data)
         return data
@@ -364,6 +368,7 @@ def main(argv: list[str] | None = None) -> dict:
             print(f"wrote {TRUTH_RESULTS}", flush=True)
             continue
         data = part_design(data) if part == "design" else part_evaluate(data)
+        data["part_commits"][part] = prov.commit
         data.setdefault("seconds", {})[part] = time.perf_counter() - t0
         data.update({"env": lqg.GUST_V1, "level": LEVEL, "settings": lqg.STUDY,
                      "training_seeds": [TRAINING_SEEDS[0], TRAINING_SEEDS[-1]],
