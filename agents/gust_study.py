@@ -21,7 +21,7 @@ Parts (``--part``, each reads what the earlier ones wrote to agents/results/gust
 * ``truth``: the best designs on the first ``--truth-episodes`` evaluation gusts at the truth
   (structure and aerodynamics nonlinear) and at modal-reduced on the same gusts (written to
   agents/results/gust_study_truth.json, so that it can run beside ``evaluate``).
-* ``plot``: docs/figures/pareto_gust.png from the results.
+* ``plot``: docs/figures/pareto_gust.png from the results, and the docs' tables (printed).
 
 Run ``python -m agents.gust_study`` (all parts; about 40 minutes on 2 cores) or one ``--part``.
 """
@@ -285,7 +285,57 @@ def part_truth(data: dict, episodes: int) -> dict:
     return truth
 
 
-# ---- the figure ---------------------------------------------------------------------------------
+# ---- the figure and the tables -----------------------------------------------------------------
+def table(data: dict, truth: dict | None = None) -> str:
+    """The docs' tables (markdown) from the results: every controller at both fidelities with
+    the LP bound on the same gusts, and the truth part."""
+    ev = data["evaluation"]
+    fids = list(ev)
+    head = (
+        ["controller"]
+        + [f"{f}: mean / min reduction" for f in fids]
+        + ["success (≥ 50 %)", "effort", "ms per step"]
+    )
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name in ev[fids[0]]["controllers"]:
+        cells = [ev[f]["controllers"][name] for f in fids]
+        row = [name] + [
+            f"{100 * c['mean_reduction']:.1f} / {100 * c['min_reduction']:.1f} %" for c in cells
+        ]
+        c0 = cells[0]
+        row += [
+            f"{100 * c0['success_rate']:.0f} %",
+            f"{c0['mean_effort']:.4f}",
+            f"{c0['ms_per_step']:.2f}",
+        ]
+        lines.append("| " + " | ".join(row) + " |")
+    for key in ("preview", "from_arrival"):
+        row = (
+            [f"LP bound, {key.replace('_', ' ')}"]
+            + [
+                f"{100 * ev[f]['lp_bound'][f'mean_{key}']:.1f} % (flown "
+                f"{100 * ev[f]['lp_bound'][f'mean_{key}_flown']:.1f} %)"
+                for f in fids
+            ]
+            + ["", "", ""]
+        )
+        lines.append("| " + " | ".join(row) + " |")
+    out = "\n".join(lines)
+    if truth:
+        fids = list(truth["fidelities"])
+        head = ["controller"] + [f"{f}: mean reduction" for f in fids] + ["loss at the truth"]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for name in truth["fidelities"][fids[0]]:
+            v = [100 * truth["fidelities"][f][name]["mean_reduction"] for f in fids]
+            lines.append(
+                f"| {name} | "
+                + " | ".join(f"{x:.1f} %" for x in v)
+                + f" | {v[0] - v[-1]:+.1f} points |"
+            )
+        out += "\n\n" + "\n".join(lines)
+    return out
+
+
 def plot(data: dict, path: Path = FIGURE) -> None:
     import matplotlib
 
@@ -356,6 +406,8 @@ def main(argv: list[str] | None = None) -> dict:
         commits.setdefault("design", data["git_commit"])
     if args.part == "plot":
         plot(data)
+        truth = json.loads(TRUTH_RESULTS.read_text()) if TRUTH_RESULTS.exists() else None
+        print(table(data, truth))
         return data
     prov = provenance.start(ROOT, args.allow_dirty)
     parts = ("design", "evaluate", "truth") if args.part == "all" else (args.part,)
