@@ -14,10 +14,12 @@ Parts (``--part``, each reads what the earlier ones wrote to agents/results/gust
   over the root-moment weight and the gust filter's correlation length at r = 1, then a sweep
   of the control weight r at the grid's best (the effort-performance front); (3) the MPC of
   agents.mpc without and with preview at the chosen LQG's weights (no search of their own).
-* ``evaluate``: every design, the open loop, the shipped v0 gust laws (root-moment,
-  tuned-feedback) and the shipped PPO seeds trained at modal-reduced (v0 medium) on the
-  evaluation seeds at modal-reduced and modal-linear, with the LP bound of agents.gust_bound
-  (with preview, from the gust's arrival) on the same 30 gusts.
+* ``mpc``: the MPC's own search on the training seeds (its control weight, root-moment weight,
+  and with preview the gust correlation length: MPC_R, MPC_MOMENT_WEIGHTS), ``mpc-tuned-*``.
+* ``evaluate``: every design not yet evaluated, the open loop, the shipped v0 gust laws
+  (root-moment, tuned-feedback) and the shipped PPO seeds trained at modal-reduced (v0
+  medium) on the evaluation seeds at modal-reduced and modal-linear, with the LP bound of
+  agents.gust_bound (with preview, from the gust's arrival) on the same 30 gusts.
 * ``truth``: the best designs on the first ``--truth-episodes`` evaluation gusts at the truth
   (structure and aerodynamics nonlinear) and at modal-reduced on the same gusts (written to
   agents/results/gust_study_truth.json, so that it can run beside ``evaluate``).
@@ -178,6 +180,45 @@ def design_lqg_family(model: dict, envs: dict, seeds=TRAINING_SEEDS) -> dict:
     return out
 
 
+#: the MPC's own search (training seeds): control weight, root-moment weight, and for the preview
+#: design the gust correlation length at the LQG's and at half of it (the LQG's grid edge)
+MPC_R = (0.3, 1.0, 3.0)
+MPC_MOMENT_WEIGHTS = (100.0, 1000.0)
+
+
+def design_mpc_family(model: dict, env, seeds=TRAINING_SEEDS, lqg_family: dict | None = None):
+    """Per preview option: the MPC grid (MPC_R x MPC_MOMENT_WEIGHTS, gust scales as above) on
+    ``seeds``; the chosen: the largest mean reduction without departure."""
+    from agents.mpc import GustMPC
+
+    out = {}
+    for key, fam in lqg_family.items():
+        base = fam["chosen"]
+        scales = (base["gust_scale"], 0.5 * base["gust_scale"]) if base["preview"] else (
+            base["gust_scale"],)  # fmt: skip
+        grid = []
+        for gs_ in scales:
+            for mw in MPC_MOMENT_WEIGHTS:
+                for r in MPC_R:
+                    kw = {"r": r, "gust_scale": gs_, "moment_weight": mw,
+                          "preview": base["preview"]}  # fmt: skip
+                    c = GustMPC(model, horizon=MPC_HORIZON, **kw)
+                    ctl = c if base["preview"] else WithoutPreview(c)
+                    s = summarize([fly(env, ctl, seed) for seed in seeds])
+                    grid.append({**kw, **s})
+                    print(f"  MPC {key} r={r:g} w_M={mw:g} ℓ={gs_:g}: "
+                          f"{100 * s['mean_reduction']:.1f} %", flush=True)  # fmt: skip
+        chosen = max((g for g in grid if g["departures"] == 0), key=lambda g: g["mean_reduction"])
+        out[key] = {"grid": grid, "chosen": lqg_kwargs(chosen), "horizon": MPC_HORIZON}
+    return out
+
+
+def part_mpc(data: dict) -> dict:
+    data["mpc"] = design_mpc_family(lqg.load_model(), preview_env("modal-reduced"),
+                                    lqg_family=data["lqg"])  # fmt: skip
+    return data
+
+
 def part_design(data: dict) -> dict:
     model = lqg.load_model()
     envs = {p: lqg.make_env("modal-reduced", open_loop_reference=True, gust_preview=p,
@@ -207,6 +248,9 @@ def controllers(data: dict, model: dict) -> dict[str, tuple[object, bool]]:
     for key, fam in data["lqg"].items():  # the MPC at the chosen LQG's weights
         out[f"mpc-{key}"] = (GustMPC(model, horizon=MPC_HORIZON, **fam["chosen"]),
                              fam["chosen"]["preview"])  # fmt: skip
+    for key, fam in data.get("mpc", {}).items():  # and at its own search's
+        out[f"mpc-tuned-{key}"] = (GustMPC(model, horizon=fam["horizon"], **fam["chosen"]),
+                                   fam["chosen"]["preview"])  # fmt: skip
     for seed in range(3):
         run = V0_TRAINED / f"ppo-modal-reduced-seed{seed}"
         out[f"ppo-v0-modal-reduced-seed{seed}"] = (RLPolicy(run), False)
@@ -240,19 +284,23 @@ def preview_env(fidelity: str):
 
 
 def part_evaluate(data: dict, fidelities=("modal-reduced", "modal-linear")) -> dict:
+    """Every controller not yet in the results, and the LP bound, at both fidelities."""
     model = lqg.load_model()
     ctl = controllers(data, model)
-    data["evaluation"] = {}
+    data.setdefault("evaluation", {})
     for fid in fidelities:
         env = preview_env(fid)
-        cells = {}
+        cells = data["evaluation"].get(fid, {}).get("controllers", {})
         for name, (c, preview) in ctl.items():
+            if name in cells:
+                continue
             cells[name] = evaluate(env, c if preview else WithoutPreview(c), EVAL_SEEDS)
             print(f"{fid} {name}: {100 * cells[name]['mean_reduction']:.1f} % (min "
                   f"{100 * cells[name]['min_reduction']:.1f}), effort "
                   f"{cells[name]['mean_effort']:.4f}, {cells[name]['ms_per_step']:.2f} ms/step",
                   flush=True)  # fmt: skip
-        data["evaluation"][fid] = {"controllers": cells, "lp_bound": lp_bound(fid, EVAL_SEEDS)}
+        bound = data["evaluation"].get(fid, {}).get("lp_bound") or lp_bound(fid, EVAL_SEEDS)
+        data["evaluation"][fid] = {"controllers": cells, "lp_bound": bound}
         b = data["evaluation"][fid]["lp_bound"]
         print(f"{fid} LP bound: preview {100 * b['mean_preview']:.1f} %, from arrival "
               f"{100 * b['mean_from_arrival']:.1f} %", flush=True)  # fmt: skip
@@ -265,19 +313,25 @@ def best_names(data: dict) -> list[str]:
     names = ["tuned-feedback", "three-gain"]
     for key, fam in data["lqg"].items():
         names += [f"lqg-{key}-r{fam['chosen']['r']:g}", f"mpc-{key}"]
+    names += [f"mpc-tuned-{key}" for key in data.get("mpc", {})]
     return names
 
 
 def part_truth(data: dict, episodes: int) -> dict:
-    """The truth part's results (written to TRUTH_RESULTS) from the designs in ``data``."""
+    """The truth part's results (written to TRUTH_RESULTS) from the designs in ``data``: the
+    controllers of :func:`best_names` not yet flown on these gusts."""
     model = lqg.load_model()
     ctl = controllers(data, model)
     seeds = EVAL_SEEDS[:episodes]
-    truth = {"seeds": list(seeds), "fidelities": {}}
+    truth = json.loads(TRUTH_RESULTS.read_text()) if TRUTH_RESULTS.exists() else {}
+    if truth.get("seeds") != list(seeds):
+        truth = {"seeds": list(seeds), "fidelities": {}}
     for fid in ("modal-reduced", "nonlinear-nonlinear"):
         env = preview_env(fid)
-        cells = {}
+        cells = truth["fidelities"].get(fid, {})
         for name in best_names(data):
+            if name in cells:
+                continue
             c, preview = ctl[name]
             cells[name] = evaluate(env, c if preview else WithoutPreview(c), seeds)
             print(f"{fid} {name}: {100 * cells[name]['mean_reduction']:.1f} %", flush=True)
@@ -394,7 +448,7 @@ def main(argv: list[str] | None = None) -> dict:
     from flexgym import provenance
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("all", "design", "evaluate", "truth", "plot"),
+    ap.add_argument("--part", choices=("all", "design", "mpc", "evaluate", "truth", "plot"),
                     default="all")  # fmt: skip
     ap.add_argument("--truth-episodes", type=int, default=5)
     provenance.add_dirty_option(ap)
@@ -410,16 +464,18 @@ def main(argv: list[str] | None = None) -> dict:
         print(table(data, truth))
         return data
     prov = provenance.start(ROOT, args.allow_dirty)
-    parts = ("design", "evaluate", "truth") if args.part == "all" else (args.part,)
+    parts = ("design", "mpc", "evaluate", "truth") if args.part == "all" else (args.part,)
     for part in parts:
         t0 = time.perf_counter()
         if part == "truth":
             truth = part_truth(data, args.truth_episodes)
-            truth["seconds"] = time.perf_counter() - t0
+            if not isinstance(truth.get("seconds", {}), dict):  # one run's seconds: the first
+                truth["seconds"] = {truth.get("git_commit", "first"): truth["seconds"]}
+            truth.setdefault("seconds", {})[prov.commit] = time.perf_counter() - t0
             prov.write_json(TRUTH_RESULTS, truth)
             print(f"wrote {TRUTH_RESULTS}", flush=True)
             continue
-        data = part_design(data) if part == "design" else part_evaluate(data)
+        data = {"design": part_design, "mpc": part_mpc, "evaluate": part_evaluate}[part](data)
         data["part_commits"][part] = prov.commit
         data.setdefault("seconds", {})[part] = time.perf_counter() - t0
         data.update({"env": lqg.GUST_V1, "level": LEVEL, "settings": lqg.STUDY,
