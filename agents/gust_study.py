@@ -340,6 +340,32 @@ def part_truth(data: dict, episodes: int) -> dict:
 
 
 # ---- the figure and the tables -----------------------------------------------------------------
+def gap_by_length(evaluation: dict, split: float = 30.0) -> str:
+    """Mean reductions of the best preview and no-preview references and of the LP bound on
+    the evaluation gusts up to ``split`` m long and on the longer ones (one line each)."""
+    cells, bound = evaluation["controllers"], evaluation["lp_bound"]["gusts"]
+    short = np.array([g["gust_length"] <= split for g in bound])
+    rows = {
+        "LP bound, preview": [g["preview"]["reduction"] for g in bound],
+        "LP bound, from arrival": [g["from_arrival"]["reduction"] for g in bound],
+        "LP bound, preview, flown": [g["preview"]["flown_reduction"] for g in bound],
+    }
+    for key in ("preview", "no_preview"):
+        names = [n for n in cells if (n.endswith(f"-{key}") or f"-{key}-" in n)
+                 and n.startswith(("lqg", "mpc"))]  # fmt: skip
+        best = max(names, key=lambda n: cells[n]["mean_reduction"])
+        rows[best] = [e["reduction"] for e in cells[best]["episodes_detail"]]
+    lines = [
+        f"| reduction on | {short.sum()} gusts ≤ {split:g} m | {(~short).sum()} longer |",
+        "|---|---|---|",
+    ]
+    for name, red in rows.items():
+        red = np.asarray(red)
+        lines.append(f"| {name} | {100 * red[short].mean():.1f} % | "
+                     f"{100 * red[~short].mean():.1f} % |")  # fmt: skip
+    return "\n".join(lines)
+
+
 def table(data: dict, truth: dict | None = None) -> str:
     """The docs' tables (markdown) from the results: every controller at both fidelities with
     the LP bound on the same gusts, and the truth part."""
@@ -374,7 +400,7 @@ def table(data: dict, truth: dict | None = None) -> str:
             + ["", "", ""]
         )
         lines.append("| " + " | ".join(row) + " |")
-    out = "\n".join(lines)
+    out = "\n".join(lines) + "\n\n" + gap_by_length(ev[fids[0]])
     if truth:
         fids = list(truth["fidelities"])
         head = ["controller"] + [f"{f}: mean reduction" for f in fids] + ["loss at the truth"]
