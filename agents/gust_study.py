@@ -20,6 +20,8 @@ Parts (``--part``, each reads what the earlier ones wrote to agents/results/gust
   (root-moment, tuned-feedback) and the shipped PPO seeds trained at modal-reduced (v0
   medium) on the evaluation seeds at modal-reduced and modal-linear, with the LP bound of
   agents.gust_bound (with preview, from the gust's arrival) on the same 30 gusts.
+* ``turbulence``: the best designs, unchanged, in the medium turbulence of
+  GustLoadAlleviation-Turbulence-v1 (10 fields, modal-reduced): RMS and peak reductions.
 * ``truth``: the best designs on the first ``--truth-episodes`` evaluation gusts at the truth
   (structure and aerodynamics nonlinear) and at modal-reduced on the same gusts (written to
   agents/results/gust_study_truth.json, so that it can run beside ``evaluate``).
@@ -71,7 +73,8 @@ def three_gain_law(gains, info: dict | None = None) -> LinearFeedback:
 
 def fly(env, controller, seed: int) -> dict:
     """One episode of seed ``seed``: reduction, peak, effort (mean |a|²/3 over the steps),
-    return, termination, the gust and the controller's mean compute time per step (ms)."""
+    return, termination, the disturbance (the 1-cos gust or the turbulence intensity) and the
+    controller's mean compute time per step (ms)."""
     obs, _ = env.reset(seed=seed)
     if hasattr(controller, "reset"):
         controller.reset()
@@ -86,8 +89,8 @@ def fly(env, controller, seed: int) -> dict:
         effort += float(a @ a) / a.size
         steps += 1
         done = term or trunc
-    return {"seed": seed, "gust_length": info["gust_length"],
-            "gust_amplitude": info["gust_amplitude"], "reduction": info["root_bending_reduction"],
+    disturbance = {k: info[k] for k in env.unwrapped.reset_options if k in info}
+    return {"seed": seed, **disturbance, "reduction": info["root_bending_reduction"],
             "peak": info["peak_root_bending_increment"],
             "open_loop_peak": info["open_loop_peak_root_bending_increment"], "return": total,
             "effort": effort / steps, "termination": info["termination"],
@@ -339,6 +342,52 @@ def part_truth(data: dict, episodes: int) -> dict:
     return truth
 
 
+TURBULENCE_V1 = "flexgym/GustLoadAlleviation-Turbulence-v1"
+TURBULENCE_EPISODES = 10
+
+
+def part_turbulence(data: dict, episodes: int = TURBULENCE_EPISODES) -> dict:
+    """The gust designs, unchanged, in the medium von Kármán turbulence (σ_w = 1 m/s, 10 s) at
+    modal-reduced on the first ``episodes`` evaluation seeds, and the chosen LQGs with the
+    shaping filter's length set to the turbulence's (762 m; no search): RMS and peak
+    root-moment reduction against the open loop in the same field (a seed fixes the field)."""
+    model = lqg.load_model()
+    ctl = controllers(data, model)
+    names = ["open-loop", "tuned-feedback", "three-gain", *best_names(data)[2:]]
+    from flexgym.envs.base import TURBULENCE_LENGTH_SCALE
+
+    for key, fam in data["lqg"].items():  # the chosen LQG with the turbulence's length scale
+        name = f"lqg-{key}-turbulence-scale"
+        kw_t = {**fam["chosen"], "gust_scale": TURBULENCE_LENGTH_SCALE}
+        ctl[name] = (lqg.design_lqg(model, **kw_t), fam["chosen"]["preview"])
+        names.append(name)
+    kw = {**lqg.STUDY, **lqg.fidelity_kwargs("modal-reduced")}
+    import gymnasium as gym
+
+    env = gym.make(TURBULENCE_V1, max_episode_steps=200, gust_preview=True,
+                   open_loop_reference=True, difficulty=LEVEL, **kw)  # fmt: skip
+    seeds = EVAL_SEEDS[:episodes]
+    rms: dict[str, list[float]] = {}
+    cells = {}
+    for name in names:
+        c, preview = ctl[name]
+        rows = []
+        for seed in seeds:
+            row = fly(env, c if preview else WithoutPreview(c), seed)
+            row["rms"] = env.unwrapped._info(env.unwrapped.out, None)["rms_root_bending_increment"]
+            rows.append(row)
+        rms[name] = [r["rms"] for r in rows]
+        cells[name] = {**summarize(rows), "episodes_detail": rows}
+    for name, cell in cells.items():
+        ratio = np.array(rms[name]) / np.array(rms["open-loop"])
+        cell["mean_rms_reduction"] = float(1.0 - ratio.mean())
+        print(f"turbulence {name}: RMS {100 * cell['mean_rms_reduction']:.1f} %, peak "
+              f"{100 * cell['mean_reduction']:.1f} %", flush=True)  # fmt: skip
+    data["turbulence"] = {"env": TURBULENCE_V1, "fidelity": "modal-reduced",
+                          "seeds": list(seeds), "controllers": cells}  # fmt: skip
+    return data
+
+
 # ---- the figure and the tables -----------------------------------------------------------------
 def gap_by_length(evaluation: dict, split: float = 30.0) -> str:
     """Mean reductions of the best preview and no-preview references and of the LP bound on
@@ -474,7 +523,8 @@ def main(argv: list[str] | None = None) -> dict:
     from flexgym import provenance
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("all", "design", "mpc", "evaluate", "truth", "plot"),
+    ap.add_argument("--part", choices=("all", "design", "mpc", "evaluate", "turbulence", "truth",
+                                       "plot"),
                     default="all")  # fmt: skip
     ap.add_argument("--truth-episodes", type=int, default=5)
     provenance.add_dirty_option(ap)
@@ -490,7 +540,8 @@ def main(argv: list[str] | None = None) -> dict:
         print(table(data, truth))
         return data
     prov = provenance.start(ROOT, args.allow_dirty)
-    parts = ("design", "mpc", "evaluate", "truth") if args.part == "all" else (args.part,)
+    parts = (("design", "mpc", "evaluate", "turbulence", "truth") if args.part == "all"
+             else (args.part,))  # fmt: skip
     for part in parts:
         t0 = time.perf_counter()
         if part == "truth":
@@ -501,7 +552,8 @@ def main(argv: list[str] | None = None) -> dict:
             prov.write_json(TRUTH_RESULTS, truth)
             print(f"wrote {TRUTH_RESULTS}", flush=True)
             continue
-        data = {"design": part_design, "mpc": part_mpc, "evaluate": part_evaluate}[part](data)
+        data = {"design": part_design, "mpc": part_mpc, "evaluate": part_evaluate,
+                "turbulence": part_turbulence}[part](data)  # fmt: skip
         data["part_commits"][part] = prov.commit
         data.setdefault("seconds", {})[part] = time.perf_counter() - t0
         data.update({"env": lqg.GUST_V1, "level": LEVEL, "settings": lqg.STUDY,
