@@ -450,6 +450,14 @@ def table(data: dict, truth: dict | None = None) -> str:
         )
         lines.append("| " + " | ".join(row) + " |")
     out = "\n".join(lines) + "\n\n" + gap_by_length(ev[fids[0]])
+    if "turbulence" in data:
+        lines = ["| controller (turbulence) | RMS reduction | peak (mean / min) | effort |",
+                 "|---|---|---|---|"]  # fmt: skip
+        for name, c in data["turbulence"]["controllers"].items():
+            lines.append(f"| {name} | {100 * c['mean_rms_reduction']:.1f} % | "
+                         f"{100 * c['mean_reduction']:.1f} / {100 * c['min_reduction']:.1f} % | "
+                         f"{c['mean_effort']:.3f} |")  # fmt: skip
+        out += "\n\n" + "\n".join(lines)
     if truth:
         fids = list(truth["fidelities"])
         head = ["controller"] + [f"{f}: mean reduction" for f in fids] + ["loss at the truth"]
