@@ -138,3 +138,18 @@ def test_committed_study_replays(env, model):
         stored = cells[name]["episodes_detail"][0]
         assert flown["seed"] == stored["seed"]
         assert flown["reduction"] == pytest.approx(stored["reduction"], abs=1e-3), name
+
+
+def test_three_gain_law_and_the_preview_adapter():
+    """The three-gain law's structure (both flaps −(k_M mean ΔM + k_α α + k_n Δn), elevator
+    at trim) on a hand-made observation, and WithoutPreview hands a controller the first 13
+    observations of the preview env's 16."""
+    law = gs.three_gain_law([1.0, 0.5, 2.0])
+    obs = np.zeros(13)
+    obs[[0, 4, 5, 6]] = [0.1, 0.2, 0.3, 0.1]  # Δn, α, ΔM_R, ΔM_L
+    expected = -(1.0 * 0.2 + 0.5 * 0.2 + 2.0 * 0.1)
+    assert np.allclose(law(obs), [expected, expected, 0.0])
+    seen = []
+    wrapped = gs.WithoutPreview(lambda o: seen.append(np.asarray(o).size) or np.zeros(3))
+    wrapped(np.zeros(16))
+    assert seen == [13]
