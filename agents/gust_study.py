@@ -16,6 +16,8 @@ Parts (``--part``, each reads what the earlier ones wrote to agents/results/gust
   agents.mpc without and with preview at the chosen LQG's weights (no search of their own).
 * ``mpc``: the MPC's own search on the training seeds (its control weight, root-moment weight,
   and with preview the gust correlation length: MPC_R, MPC_MOMENT_WEIGHTS), ``mpc-tuned-*``.
+* ``robust``: the no-preview LQG with the Kalman filter's sensor noise (SENSOR_NOISES) chosen
+  at the truth on three training gusts, ``lqg-robust-no_preview``.
 * ``evaluate``: every design not yet evaluated, the open loop, the shipped v0 gust laws
   (root-moment, tuned-feedback) and the shipped PPO seeds trained at modal-reduced (v0
   medium) on the evaluation seeds at modal-reduced and modal-linear, with the LP bound of
@@ -251,6 +253,8 @@ def controllers(data: dict, model: dict) -> dict[str, tuple[object, bool]]:
     for key, fam in data["lqg"].items():  # the MPC at the chosen LQG's weights
         out[f"mpc-{key}"] = (GustMPC(model, horizon=MPC_HORIZON, **fam["chosen"]),
                              fam["chosen"]["preview"])  # fmt: skip
+    if "robust" in data:
+        out["lqg-robust-no_preview"] = (lqg.design_lqg(model, **data["robust"]["chosen"]), False)
     for key, fam in data.get("mpc", {}).items():  # and at its own search's
         out[f"mpc-tuned-{key}"] = (GustMPC(model, horizon=fam["horizon"], **fam["chosen"]),
                                    fam["chosen"]["preview"])  # fmt: skip
@@ -317,6 +321,7 @@ def best_names(data: dict) -> list[str]:
     for key, fam in data["lqg"].items():
         names += [f"lqg-{key}-r{fam['chosen']['r']:g}", f"mpc-{key}"]
     names += [f"mpc-tuned-{key}" for key in data.get("mpc", {})]
+    names += ["lqg-robust-no_preview"] if "robust" in data else []
     return names
 
 
@@ -340,6 +345,32 @@ def part_truth(data: dict, episodes: int) -> dict:
             print(f"{fid} {name}: {100 * cells[name]['mean_reduction']:.1f} %", flush=True)
         truth["fidelities"][fid] = cells
     return truth
+
+
+#: the robust no-preview LQG's search: the Kalman filter's assumed sensor noise (observation
+#: units), flown at the truth on the first ROBUST_SEEDS training gusts
+SENSOR_NOISES = (0.01, 0.1, 0.3)
+ROBUST_SEEDS = TRAINING_SEEDS[:3]
+
+
+def part_robust(data: dict) -> dict:
+    """A no-preview LQG that trusts its model less: the chosen no-preview LQG with the filter's
+    sensor noise from SENSOR_NOISES, the one with the largest mean reduction at the truth on
+    ROBUST_SEEDS (training gusts; the truth is what the no-preview designs lose, docs)."""
+    model = lqg.load_model()
+    base = data["lqg"]["no_preview"]["chosen"]
+    env = preview_env("nonlinear-nonlinear")
+    grid = []
+    for noise in SENSOR_NOISES:
+        c = WithoutPreview(lqg.design_lqg(model, **base, sensor_noise=noise))
+        s = summarize([fly(env, c, seed) for seed in ROBUST_SEEDS])
+        grid.append({**base, "sensor_noise": noise, **s})
+        print(f"  robust LQG sensor noise {noise:g} at the truth: "
+              f"{100 * s['mean_reduction']:.1f} %", flush=True)  # fmt: skip
+    best = max((g for g in grid if g["departures"] == 0), key=lambda g: g["mean_reduction"])
+    data["robust"] = {"grid": grid, "chosen": {**base, "sensor_noise": best["sensor_noise"]},
+                      "fidelity": "nonlinear-nonlinear", "seeds": list(ROBUST_SEEDS)}  # fmt: skip
+    return data
 
 
 TURBULENCE_V1 = "flexgym/GustLoadAlleviation-Turbulence-v1"
@@ -531,8 +562,8 @@ def main(argv: list[str] | None = None) -> dict:
     from flexgym import provenance
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("all", "design", "mpc", "evaluate", "turbulence", "truth",
-                                       "plot"),
+    ap.add_argument("--part", choices=("all", "design", "mpc", "robust", "evaluate", "turbulence",
+                                       "truth", "plot"),
                     default="all")  # fmt: skip
     ap.add_argument("--truth-episodes", type=int, default=5)
     provenance.add_dirty_option(ap)
@@ -548,7 +579,7 @@ def main(argv: list[str] | None = None) -> dict:
         print(table(data, truth))
         return data
     prov = provenance.start(ROOT, args.allow_dirty)
-    parts = (("design", "mpc", "evaluate", "turbulence", "truth") if args.part == "all"
+    parts = (("design", "mpc", "robust", "evaluate", "turbulence", "truth") if args.part == "all"
              else (args.part,))  # fmt: skip
     for part in parts:
         t0 = time.perf_counter()
@@ -560,8 +591,8 @@ def main(argv: list[str] | None = None) -> dict:
             prov.write_json(TRUTH_RESULTS, truth)
             print(f"wrote {TRUTH_RESULTS}", flush=True)
             continue
-        data = {"design": part_design, "mpc": part_mpc, "evaluate": part_evaluate,
-                "turbulence": part_turbulence}[part](data)  # fmt: skip
+        data = {"design": part_design, "mpc": part_mpc, "robust": part_robust,
+                "evaluate": part_evaluate, "turbulence": part_turbulence}[part](data)  # fmt: skip
         data["part_commits"][part] = prov.commit
         data.setdefault("seconds", {})[part] = time.perf_counter() - t0
         data.update({"env": lqg.GUST_V1, "level": LEVEL, "settings": lqg.STUDY,
