@@ -523,8 +523,9 @@ def plot(data: dict, path: Path = FIGURE) -> None:
             color=color,
             label=f"{label} (r = {R_SWEEP[0]:g}-{R_SWEEP[-1]:g})",
         )
-    marks = {"root-moment": "s", "tuned-feedback": "D", "three-gain": "^"}
-    for name, m in marks.items():
+    marks = {"root-moment": "s", "tuned-feedback": "D", "three-gain": "^",
+             "lqg-robust-no_preview": "P"}  # fmt: skip
+    for name, m in ((n, m) for n, m in marks.items() if n in cells):
         c = cells[name]
         ax.plot(c["mean_effort"], 100 * c["mean_reduction"], m, color="k", label=name)
     for name in (n for n in cells if n.startswith("mpc")):
