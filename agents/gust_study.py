@@ -29,7 +29,8 @@ Parts (``--part``, each reads what the earlier ones wrote to agents/results/gust
   agents/results/gust_study_truth.json, so that it can run beside ``evaluate``).
 * ``plot``: docs/figures/pareto_gust.png from the results, and the docs' tables (printed).
 
-Run ``python -m agents.gust_study`` (all parts; about 40 minutes on 2 cores) or one ``--part``.
+Run ``python -m agents.gust_study`` (all parts; about 50 minutes on the shared 2 cores, 21 of them
+the design part and 15 the truth part) or one ``--part``.
 """
 
 from __future__ import annotations
