@@ -513,7 +513,7 @@ def plot(data: dict, path: Path = FIGURE) -> None:
 
     ev = data["evaluation"]["modal-reduced"]
     cells = ev["controllers"]
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    fig, ax = plt.subplots(figsize=(10.0, 4.8))
     for key, label, color in (("no_preview", "LQG, no preview", "C0"),
                               ("preview", "LQG, preview", "C1")):  # fmt: skip
         pts = [cells[f"lqg-{key}-r{row['r']:g}"] for row in data["lqg"][key]["sweep"]]
@@ -553,7 +553,7 @@ def plot(data: dict, path: Path = FIGURE) -> None:
     ax.set_ylabel("mean peak root-moment reduction (%)")
     ax.set_title("GustLoadAlleviation-v1 medium, 30 evaluation gusts, modal-reduced")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))  # off the points
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
