@@ -14,8 +14,8 @@ Parts (``--part``, each reads what the earlier ones wrote to agents/results/gust
   over the root-moment weight and the gust filter's correlation length at r = 1, then a sweep
   of the control weight r at the grid's best (the effort-performance front); (3) the MPC of
   agents.mpc without and with preview at the chosen LQG's weights (no search of their own).
-* ``mpc``: the MPC's own search on the training seeds (its control weight, root-moment weight,
-  and with preview the gust correlation length: MPC_R, MPC_MOMENT_WEIGHTS), ``mpc-tuned-*``.
+* ``mpc``: the MPC's own search on the training seeds (its control weight and root-moment
+  weight: MPC_R, MPC_MOMENT_WEIGHTS), ``mpc-tuned-*``.
 * ``robust``: the no-preview LQG with the Kalman filter's sensor noise (SENSOR_NOISES) chosen
   at the truth on three training gusts, ``lqg-robust-no_preview``.
 * ``evaluate``: every design not yet evaluated, the open loop, the shipped v0 gust laws
@@ -186,10 +186,11 @@ def design_lqg_family(model: dict, envs: dict, seeds=TRAINING_SEEDS) -> dict:
     return out
 
 
-#: the MPC's own search (training seeds): control weight, root-moment weight, and for the preview
-#: design the gust correlation length at the LQG's and at half of it (the LQG's grid edge)
-MPC_R = (0.3, 1.0, 3.0)
-MPC_MOMENT_WEIGHTS = (100.0, 1000.0)
+#: the MPC's own search (training seeds): control weight and root-moment weight at the LQG's
+#: gust correlation length (a first search, r 0.3-3 and w_M 100-1000, also tried half the
+#: preview design's length: no gain, 96.3 % either way; its best lay on both weights' edges)
+MPC_R = (0.03, 0.1, 0.3, 1.0, 3.0)
+MPC_MOMENT_WEIGHTS = (100.0, 1000.0, 10000.0)
 
 
 def design_mpc_family(model: dict, env, seeds=TRAINING_SEEDS, lqg_family: dict | None = None):
@@ -200,10 +201,8 @@ def design_mpc_family(model: dict, env, seeds=TRAINING_SEEDS, lqg_family: dict |
     out = {}
     for key, fam in lqg_family.items():
         base = fam["chosen"]
-        scales = (base["gust_scale"], 0.5 * base["gust_scale"]) if base["preview"] else (
-            base["gust_scale"],)  # fmt: skip
         grid = []
-        for gs_ in scales:
+        for gs_ in (base["gust_scale"],):
             for mw in MPC_MOMENT_WEIGHTS:
                 for r in MPC_R:
                     kw = {"r": r, "gust_scale": gs_, "moment_weight": mw,
@@ -220,8 +219,20 @@ def design_mpc_family(model: dict, env, seeds=TRAINING_SEEDS, lqg_family: dict |
 
 
 def part_mpc(data: dict) -> dict:
+    """The MPC search; the evaluation and truth cells of an earlier search are dropped (the
+    next ``evaluate`` and ``truth`` fly the new designs)."""
     data["mpc"] = design_mpc_family(lqg.load_model(), preview_env("modal-reduced"),
                                     lqg_family=data["lqg"])  # fmt: skip
+    stale = [f"mpc-tuned-{key}" for key in data["mpc"]]
+    for fid in data.get("evaluation", {}).values():
+        for name in stale:
+            fid["controllers"].pop(name, None)
+    if TRUTH_RESULTS.exists():
+        truth = json.loads(TRUTH_RESULTS.read_text())
+        for cells in truth["fidelities"].values():
+            for name in stale:
+                cells.pop(name, None)
+        TRUTH_RESULTS.write_text(json.dumps(truth, indent=1))
     return data
 
 
