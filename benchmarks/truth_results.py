@@ -138,7 +138,8 @@ def main(argv: list[str] | None = None) -> None:
         data = {"baseline": old["baseline"], "baseline_commit": old["baseline_commit"],
                 "current": results, "current_commit": commit, "deviation": dev,
                 "max_deviation": worst, "tolerance": TOLERANCE,
-                "within_1_percent": bool(worst <= TOLERANCE and None not in dev.values())}  # fmt: skip
+                "within_1_percent": bool(worst <= TOLERANCE
+                                         and None not in dev.values())}  # fmt: skip
         print(f"max deviation {100 * worst:.3f} %")
     prov.write_json(OUT, data)
     print(f"wrote {OUT}")
