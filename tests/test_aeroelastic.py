@@ -55,6 +55,40 @@ def test_mapping_preserves_resultants_and_virtual_work():
     assert np.isclose(work_vertices, loads.body_moment[host] @ dth, rtol=1e-5)
 
 
+@pytest.mark.filterwarnings("ignore::numpy.exceptions.ComplexWarning")  # general path, real sums
+def test_mapping_fast_path_matches_the_general_one():
+    """Reference: the general (complex-capable, per-node) path of the structure -> aero map, run
+    on the same state cast to complex. The compiled real path of the time march (host frames in
+    one call, flap offsets cached per deflection, one sparse vertex -> node sum) must give the
+    same vertices, vertex velocities and nodal loads to round-off (1e-12 relative), also after
+    a control change (the offset cache must follow it)."""
+    ac = build_hale(1.5, 0.25, n_elements_semispan=4)
+    rng = np.random.default_rng(1)
+    st = BeamState.undeformed(ac.model.nodes0)
+    fn = ac.model.free_nodes
+    for name, size in (("pos", 0.1), ("rot", 0.2), ("vel", 1.0), ("rotvel", 1.0)):
+        getattr(st, name)[fn] += size * rng.normal(size=(len(fn), 3))
+    stc = st.copy()
+    for name in ("pos", "rot", "vel", "rotvel"):
+        setattr(stc, name, getattr(st, name).astype(complex))
+    amap = ac.aero_map
+
+    def close(a, b):
+        return np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
+
+    for controls in ({"aileron": 0.1, "elevator": -0.05, "rudder": 0.02}, {"aileron": -0.2}):
+        x, xc = amap.vertices(st, controls), amap.vertices(stc, controls)
+        assert all(not np.iscomplexobj(a) for a in x)  # the real path was taken
+        assert all(close(a, b) for a, b in zip(x, xc, strict=True))
+        v, vc = amap.vertex_velocities(st, x), amap.vertex_velocities(stc, xc)
+        assert all(close(a, b) for a, b in zip(v, vc, strict=True))
+        f = [rng.normal(size=a.shape) for a in x]
+        loads = amap.nodal_loads(st, x, f)
+        ref = amap.nodal_loads(stc, xc, [a.astype(complex) for a in f])
+        assert close(loads.body_force, ref.body_force.real)
+        assert close(loads.body_moment, ref.body_moment.real)
+
+
 def _compose(psi, dth):
     from flexgym.rotations import rotation_to_crv
 

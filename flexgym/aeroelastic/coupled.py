@@ -178,6 +178,7 @@ class CoupledSimulation:
         self.controls = {**self._trim_controls, **self._initial_controls}
         self.thrust = self.trim.thrust if self._initial_thrust is None else self._initial_thrust
         self._forces_g: list[np.ndarray] | None = None
+        self._thrust_cache: tuple | None = None
         self._root_elements = [root_element(self.aircraft, w) for w in ("right_wing", "left_wing")]
         self._euler_prev: np.ndarray | None = None
         self.converged = True
@@ -199,7 +200,14 @@ class CoupledSimulation:
         x_a = self.aircraft.aero_map.vertices(st, self.controls)
         f_a = [f @ c_ag.T for f in self._forces_g]
         aero = self.aircraft.aero_map.nodal_loads(st, x_a, f_a)
-        return combine_loads(st.pos.shape[0], aero, thrust_loads(self.aircraft, self.thrust))
+        return combine_loads(st.pos.shape[0], aero, self._thrust_loads())
+
+    def _thrust_loads(self):
+        """The thrust's nodal loads, rebuilt only when the thrust changes (they are asked for at
+        every Newton iterate of the structure)."""
+        if self._thrust_cache is None or self._thrust_cache[0] != self.thrust:
+            self._thrust_cache = (self.thrust, thrust_loads(self.aircraft, self.thrust))
+        return self._thrust_cache[1]
 
     # ---- inputs ------------------------------------------------------------------------------
     def _checked_controls(self, controls: dict | None) -> dict[str, float]:
