@@ -196,6 +196,44 @@ def test_compiled_load_free_step_matches_general_path(fmb12):
         assert np.allclose(a, b, rtol=1e-10, atol=1e-12)
 
 
+def test_newton_restarted_from_a_previous_pass_converges_to_the_same_step(fmb12):
+    """Reference: the same step solved from the predictor. A coupling pass restarts the modal
+    Newton from the previous pass's solution (newton_guess) under slightly changed loads; it
+    must reach the same state (to the Newton tolerance, 1e-10 of the displacement scale) in
+    fewer iterations. Loads: a dead force at the tip plus a follower force proportional to the
+    tip displacement (state dependent, so Newton iterates on them)."""
+    model, _, mm = fmb12
+    tip = model.n_nodes - 1
+
+    def loads_scaled(scale):
+        def loads(t, st):
+            out = NodalLoads(model.n_nodes)
+            out.dead_force[tip] = [0.0, 0.0, 400.0 * scale]
+            out.follower_force[tip] = 2e3 * (st.pos[tip] - model.nodes0[tip])
+            return out
+
+        return loads
+
+    st0 = BeamState.undeformed(model.nodes0)
+    st0.beta = np.array([5.0, 0.0, -1.0, 0.2, 0.1, -0.3])
+    integ = ModalIntegrator(mm, 0.1, loads=loads_scaled(1.0))
+    integ.initialize(st0)
+    integ.run(3)
+    cp = integ.checkpoint()
+    integ.step()  # the first pass
+    guess = integ.newton_guess()
+    out = []
+    for g in (None, guess):  # the second pass, loads 1 % changed, from the predictor / the guess
+        integ.restore(cp)
+        integ.loads = loads_scaled(1.01)
+        integ.step(guess=g)
+        out.append((integ.y.copy(), integ.u.copy(), integ.last_iterations))
+    (y_ref, u_ref, it_ref), (y, u, it) = out
+    assert np.abs(y - y_ref).max() <= 1e-10 * (1.0 + np.abs(y_ref).max())
+    assert np.abs(u - u_ref).max() <= 1e-8 * (1.0 + np.abs(u_ref).max())
+    assert it < it_ref, (it, it_ref)
+
+
 def test_small_lu_solves_like_lapack_with_row_swaps():
     """lu_factor_small / lu_solve_small against numpy's LAPACK solve (reference) on matrices
     that need row swaps; tolerance: round-off of a condition number ~1e2 (1e-12)."""

@@ -61,6 +61,15 @@ def _unflat(x: np.ndarray, like: list[np.ndarray]) -> list[np.ndarray]:
     return [p.reshape(a.shape) for p, a in zip(np.split(x, splits), like)]
 
 
+def _newton_guess(integrator) -> object | None:
+    """What the structure integrator's ``step(guess=...)`` restarts Newton from (its solution
+    of the pass just done), or None when it cannot restart."""
+    if isinstance(integrator, NewmarkIntegrator):
+        return integrator.state
+    guess = getattr(integrator, "newton_guess", None)
+    return guess() if guess is not None else None
+
+
 def _still_air(points: np.ndarray, t: float) -> np.ndarray:
     return np.zeros_like(points)
 
@@ -279,8 +288,7 @@ class CoupledSimulation:
         snap = uv.checkpoint()
         guess = self._forces_g
         iterations = 0
-        st = None
-        warm = isinstance(integ, NewmarkIntegrator)  # it can restart Newton from the last pass
+        warm = None  # the last pass's structural solution, to restart Newton from
         qn = self._qn
         if qn is not None:
             qn.start_step()
@@ -289,7 +297,7 @@ class CoupledSimulation:
             integ.restore(cp)
             self._forces_g = guess
             try:
-                integ.step(guess=st) if warm and st is not None else integ.step()
+                integ.step(guess=warm) if warm is not None else integ.step()
             except ConvergenceError:
                 if qn is None or not qn.used_pairs:
                     raise
@@ -302,6 +310,7 @@ class CoupledSimulation:
                 self._forces_g = guess
                 integ.step()
             st = integ.state
+            warm = _newton_guess(integ)
             uv.restore(snap)
             _, x_g, v_g = self._lattice_g(st)
             res = uv.step(x_g, self.u_ext, velocities=v_g)

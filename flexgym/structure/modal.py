@@ -308,9 +308,29 @@ class ModalIntegrator:
         self.state = st
         return st
 
+    def newton_guess(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The modal solution (y, u, a) just computed, for :meth:`step`'s ``guess``."""
+        return self.y.copy(), self.u.copy(), self.a.copy()
+
     @limited
-    def step(self) -> None:
-        """Advance by Δt; the nodal state is then available as :attr:`state` (rebuilt lazily)."""
+    def step(self, guess: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> None:
+        """Advance by Δt; the nodal state is then available as :attr:`state` (rebuilt lazily).
+
+        ``guess``: (y, u, a) at t + Δt from an earlier solve of this same step (the previous
+        pass of an aeroelastic coupling iteration, :meth:`newton_guess`): Newton starts there
+        instead of at the predictor and converges to the same tolerance in fewer iterations
+        (with state-dependent loads its Jacobian leaves out the loads' derivative, so each
+        iteration only gains a constant factor). A guess that does not converge falls back to
+        the predictor."""
+        if guess is not None:
+            start = (self.y.copy(), self.u.copy(), self.a.copy())
+            try:
+                return self._step(guess)
+            except ConvergenceError:
+                self.y, self.u, self.a = start  # back to t_n for the predictor
+        return self._step(None)
+
+    def _step(self, guess: tuple | None) -> None:
         h, gam, bn = self.dt, self.gamma, self.beta_n
         old = self.state if self._state is not None else self._frame
         c1, c2 = gam / (bn * h), 1.0 / (bn * h * h)
@@ -337,6 +357,8 @@ class ModalIntegrator:
         u = self.u + (1.0 - gam) * h * self.a
         a = np.zeros_like(self.a)
         scale = 1.0 + np.abs(y).max()
+        if guess is not None:  # same step, same Newmark relations: any of its iterates will do
+            y, u, a = (np.array(g, dtype=float) for g in guess)
         st = old.copy()
         st.time = old.time + h
         for it in range(1, self.max_iterations + 1):
