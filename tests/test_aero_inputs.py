@@ -123,7 +123,7 @@ def test_fin_tail_junction_no_spurious_force():
 
 def test_control_deflection_convention_and_lu_reuse():
     """Elevator: delta > 0 moves the trailing edge down (-z) and adds lift; a frozen
-    geometry reuses one LU factorization, a changed deflection refactors."""
+    geometry reuses one LU factorization, a changed deflection does not use it as it is."""
     surf, R, C = flat_wing("w", 8.0, 1.0, 4, 8, hinge=0.75)
     X0 = surf.vertices(R, C)
     X1 = surf.vertices(R, C, deflection=np.radians(5.0))
@@ -133,9 +133,11 @@ def test_control_deflection_convention_and_lu_reuse():
     s.start([X0], U, dt=0.01)
     for _ in range(3):
         r0 = s.step([X0], U)
-    assert s.n_factorizations == 1
+    assert s.n_factorizations == 1 and s.n_refined == 0
     r1 = s.step([X1], U)
-    assert s.n_factorizations == 2
+    # the stale factorization is never used as it is: refined against the new AIC (checked
+    # against the direct solve in test_aero_solver_state.py) or refactored
+    assert s.n_factorizations + s.n_refined == 2
     assert r1.total_force[2] > r0.total_force[2]
 
 

@@ -26,3 +26,42 @@ def test_restore_redoes_the_same_step():
     assert np.array_equal(a.gamma[0], b.gamma[0])
     assert np.array_equal(a.forces.total, b.forces.total)
     assert uv.time == a.t
+
+
+def _bending_march(steps: int = 30) -> tuple[UVLM, list]:
+    """A wing bending a little more every step (tip 2 mm per step, quadratic in span): the
+    lattice changes at every step, as a flexible aircraft's does."""
+    surf, r, c = flat_wing("w", 8.0, 1.0, 4, 8)
+    x0 = surf.vertices(r, c)
+    bend = np.zeros_like(x0)
+    bend[..., 2] = (x0[..., 1] / 4.0) ** 2
+
+    def u(p, t):
+        out = np.zeros_like(p)
+        out[:, 0] = 10.0
+        out[:, 2] = 0.5
+        return out
+
+    uv = UVLM([surf], 1.2, wake_panels=10)
+    uv.start([x0], u, 0.025, from_steady=True)
+    out = [uv.step([x0 + 0.002 * k * bend], u) for k in range(1, steps + 1)]
+    return uv, out
+
+
+def test_refined_reuse_of_the_factorization_matches_the_direct_solve(monkeypatch):
+    """Reference: the direct LU solve of every step's own AIC (refinement switched off, so each
+    changed lattice refactors). Reusing the last factorization with iterative refinement must
+    give the same circulations and forces to 1e-9 relative (far below the aeroelastic
+    coupling tolerance, 1e-3) while factorizing fewer times."""
+    import flexgym.aero.uvlm as uvlm_module
+
+    refined, a = _bending_march()
+    monkeypatch.setattr(uvlm_module, "_REFINE_SWEEPS", 0)
+    direct, b = _bending_march()
+    assert direct.n_refined == 0 and direct.n_factorizations == 31  # steady + every step
+    assert refined.n_refined > 0 and refined.n_factorizations < direct.n_factorizations
+    for ra, rb in zip(a, b, strict=True):
+        scale = np.abs(rb.gamma[0]).max()
+        assert np.abs(ra.gamma[0] - rb.gamma[0]).max() <= 1e-9 * scale
+        f_scale = np.abs(rb.forces.total).max()
+        assert np.abs(ra.forces.total - rb.forces.total).max() <= 1e-9 * f_scale

@@ -52,6 +52,11 @@ __all__ = ["UVLM", "AeroResult", "VelocityField"]
 
 VelocityField = Callable[[np.ndarray, float], np.ndarray]
 _EMPTY3 = np.zeros((3, 0))
+#: iterative refinement of a reused AIC factorization: sweeps, and the backward error it must
+#: reach to be accepted (a direct LU solve reaches ~ n eps; 1e-12 leaves Γ within ~1e-10
+#: relative of the direct solution at the lattices' condition numbers, ~1e2)
+_REFINE_SWEEPS = 4
+_REFINE_TOL = 1e-12
 
 
 @dataclass
@@ -131,6 +136,7 @@ class UVLM:
         self._lu: tuple | None = None
         self._lu_key: np.ndarray | None = None
         self.n_factorizations = 0  # how often the bound AIC was (re)factorized
+        self.n_refined = 0  # unsteady solves refined from an older factorization instead
         self._geo: Geometry | None = None
         self._gamma: np.ndarray | None = None
         self._wx: list[np.ndarray] = []
@@ -245,13 +251,41 @@ class UVLM:
         )
         return np.asarray(kn @ self.lattice.S)
 
-    def _unsteady_lu(self, geo: Geometry) -> tuple:
-        # the bound-bound AIC is invariant under translation: key on X - X_0
+    def _unsteady_solve(self, geo: Geometry, rhs: np.ndarray) -> np.ndarray:
+        """Bound circulation of the unsteady AIC system A Γ = rhs at ``geo``.
+
+        The bound-bound AIC is invariant under translation: the factorization is reused as it
+        is while X - X_0 is unchanged. A lattice that moved a little (the next coupling pass or
+        time step of a flexible aircraft) solves with the last factorization as the
+        preconditioner of an iterative refinement, accepted once the residual reaches the
+        round-off level of a direct solve; a larger change refactors."""
         key = geo.X - geo.X[0]
-        if self._lu is None or self._lu_key is None or not np.array_equal(key, self._lu_key):
-            self._lu = self._factor(self._bound_aic(geo))
-            self._lu_key = key
-        return self._lu
+        if self._lu is not None and self._lu_key is not None and np.array_equal(key, self._lu_key):
+            return self._solve(self._lu, rhs)
+        A = self._bound_aic(geo)
+        if self._lu is not None:
+            gamma = self._refined(A, rhs)
+            if gamma is not None:
+                return gamma
+        self._lu = self._factor(A)
+        self._lu_key = key
+        return self._solve(self._lu, rhs)
+
+    def _refined(self, A: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+        """Γ from the last factorization refined against ``A`` (None if it does not reach
+        :data:`_REFINE_TOL` in :data:`_REFINE_SWEEPS` sweeps)."""
+        g = sla.lu_solve(self._lu, rhs, check_finite=False)
+        scale = np.abs(A).sum(axis=1).max()
+        for _ in range(_REFINE_SWEEPS):
+            r = rhs - A @ g
+            # backward error relative to |A| |Γ| + |rhs|, what a direct LU solve reaches
+            if np.abs(r).max() <= _REFINE_TOL * (scale * np.abs(g).max() + np.abs(rhs).max()):
+                if not np.all(np.isfinite(g)):
+                    return None
+                self.n_refined += 1
+                return g
+            g = g + sla.lu_solve(self._lu, r, check_finite=False)
+        return None
 
     def _result(
         self, t: float, geo: Geometry, gamma: np.ndarray, dgdt: np.ndarray, forces: AeroForces
@@ -386,7 +420,7 @@ class UVLM:
         u_all = self._u(u_ext, np.concatenate([geo.colloc, geo.mid]), t0)
         u_c, u_mid = u_all[: lat.n_r], u_all[lat.n_r :]
         rhs = -self._ext_normalwash(geo, u_ext, t0, u_c)
-        gamma = self._solve(self._unsteady_lu(geo), rhs)
+        gamma = self._unsteady_solve(geo, rhs)
         self._wx = [geo.P[te][None].copy() for te in lat.te_rv]
         self._wg = [np.zeros((0, n)) for n in lat.N]
         dgdt = np.zeros_like(gamma)
@@ -477,7 +511,7 @@ class UVLM:
             self._ext_normalwash(geo, u_ext, t_new, u_all[:n_r])
             + np.einsum("ij,ij->i", uw_all[:n_r], geo.normal)
         )
-        gamma = self._solve(self._unsteady_lu(geo), rhs)
+        gamma = self._unsteady_solve(geo, rhs)
         dgdt = (gamma - gamma_old) / dt
         forces = self._loads(geo, gamma, dgdt, u_all[n_r:], uw_all[n_r:])
         self._wx, self._wg = wx, wg
