@@ -399,6 +399,9 @@ class UVLM:
         long closing row, so the march starts without a starting vortex.
         """
         self._dt = self._check_dt(dt)
+        # a new march forgets the last one: its factorization would only change Γ by round-off
+        # through the refinement, but a reset must repeat a flight exactly
+        self._lu = self._lu_key = None
         lat = self.lattice
         if from_steady:
             res = self.solve_steady(vertices, u_ext, t0, velocities)
