@@ -137,6 +137,7 @@ class UVLM:
         self._lu_key: np.ndarray | None = None
         self.n_factorizations = 0  # how often the bound AIC was (re)factorized
         self.n_refined = 0  # unsteady solves refined from an older factorization instead
+        self._wake_cache: tuple | None = None  # (t_n wake, its circulations, dt, velocity)
         self._geo: Geometry | None = None
         self._gamma: np.ndarray | None = None
         self._wx: list[np.ndarray] = []
@@ -401,7 +402,7 @@ class UVLM:
         self._dt = self._check_dt(dt)
         # a new march forgets the last one: its factorization would only change Γ by round-off
         # through the refinement, but a reset must repeat a flight exactly
-        self._lu = self._lu_key = None
+        self._lu = self._lu_key = self._wake_cache = None
         lat = self.lattice
         if from_steady:
             res = self.solve_steady(vertices, u_ext, t0, velocities)
@@ -452,6 +453,20 @@ class UVLM:
         """Time of the current solution."""
         return self._t
 
+    def _wake_velocity_reused(
+        self, tg: np.ndarray, wx: list[np.ndarray], wg: list[np.ndarray], dt: float
+    ) -> np.ndarray:
+        """Wake-induced velocity at ``tg``: the rings shed before t_n from the first pass of
+        this step (see :meth:`step`), plus the newest ring row. Ring superposition: the two
+        parts' segments sum to the wake's."""
+        c = self._wake_cache
+        # identity: a step redone from a checkpoint starts from the same t_n wake objects
+        if c is None or c[0] is not self._wx or c[1] is not self._wg or c[2] != dt:
+            older = self._ind(tg, *self._wake_segments([x[1:] for x in wx], [g[1:] for g in wg]))
+            self._wake_cache = c = (self._wx, self._wg, dt, older)
+        newest = self._ind(tg, *self._wake_segments([x[:2] for x in wx], [g[:1] for g in wg]))
+        return c[3] + newest
+
     @limited
     def step(
         self,
@@ -459,11 +474,20 @@ class UVLM:
         u_ext: VelocityField,
         velocities: Sequence[np.ndarray] | None = None,
         dt: float | None = None,
+        reuse_wake: bool = False,
     ) -> AeroResult:
         """Advance from t_n to t_{n+1} = t_n + dt with the lattice at t_{n+1}.
 
         ``vertices``/``velocities`` describe the surfaces at t_{n+1} (e.g. built from beam
-        nodes with :meth:`Surface.vertices`, control deflections included)."""
+        nodes with :meth:`Surface.vertices`, control deflections included).
+
+        ``reuse_wake``: when this step is redone from a :meth:`checkpoint` (a coupling pass),
+        the velocity induced by the wake rings shed before t_n (which do not move between
+        passes) is reused from the first pass at that pass's collocation and segment points;
+        the newest ring row, attached to the moving trailing edge, is recomputed. The targets
+        move only by the change of the structure between passes (sub-millimetre on the HALE),
+        so the forces differ by ~1e-5 relative (5e-5 for a 1 mm move one quarter chord ahead
+        of the older wake), below a coupling tolerance."""
         if self._gamma is None or self._geo is None:
             raise RuntimeError("call start() (or solve_steady()) before step()")
         if dt is None:
@@ -505,11 +529,13 @@ class UVLM:
             wg.append(g)
 
         # (4) solve the bound circulation at t_{n+1}
-        a_w, b_w, g_w = self._wake_segments(wx, wg)
         n_r = lat.n_r
         tg = np.concatenate([geo.colloc, geo.mid])
         u_all = self._u(u_ext, tg, t_new)
-        uw_all = self._ind(tg, a_w, b_w, g_w)
+        if reuse_wake:
+            uw_all = self._wake_velocity_reused(tg, wx, wg, dt)
+        else:
+            uw_all = self._ind(tg, *self._wake_segments(wx, wg))
         rhs = -(
             self._ext_normalwash(geo, u_ext, t_new, u_all[:n_r])
             + np.einsum("ij,ij->i", uw_all[:n_r], geo.normal)

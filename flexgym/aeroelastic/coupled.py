@@ -156,6 +156,8 @@ class CoupledSimulation:
     relaxation: float = 1.0
     coupling: str = "quasi-newton"
     coupling_reuse: int = 8
+    #: coupling passes reuse the velocity of the wake shed before t_n (UVLM.step reuse_wake)
+    reuse_wake_velocity: bool = True
     gravity: float = GRAVITY
     controls: dict = field(default_factory=dict)
     thrust: float | None = None
@@ -313,7 +315,7 @@ class CoupledSimulation:
             warm = _newton_guess(integ)
             uv.restore(snap)
             _, x_g, v_g = self._lattice_g(st)
-            res = uv.step(x_g, self.u_ext, velocities=v_g)
+            res = uv.step(x_g, self.u_ext, velocities=v_g, reuse_wake=self.reuse_wake_velocity)
             new = res.forces.vertex
             num = sum(float(np.abs(a - b).max()) for a, b in zip(new, guess))
             den = max(sum(float(np.abs(a).max()) for a in new), 1e-12)
