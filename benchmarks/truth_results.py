@@ -18,7 +18,10 @@ its peak root-moment increment and final bank.
 ``--baseline`` stores the metrics as the reference (run once, at the code before the speed
 work: commit in ``baseline_commit``); without it the metrics are stored as ``current`` with
 each one's relative deviation from the baseline (recovery times: relative to the baseline's
-time) and ``within_1_percent``. tests/test_truth_results.py replays the file.
+time) and ``within_1_percent``, for the runs that ended the same way in both; a run that
+failed in one and completed in the other is listed in ``ending_changed`` instead (a peak up
+to a solver failure is not comparable). ``--replay`` recomputes the deviations from the
+stored runs (tests/test_truth_results.py).
 
 Run: ``python benchmarks/truth_results.py [--baseline]`` (about 6 minutes on one core).
 """
@@ -101,24 +104,32 @@ def fly_all() -> dict:
     return out
 
 
-def deviations(baseline: dict, current: dict) -> dict:
-    """Relative deviation of every metric from the baseline (None where one run failed)."""
-    dev = {}
+def deviations(baseline: dict, current: dict) -> tuple[dict, dict]:
+    """Relative deviation of every metric from the baseline, for the runs that ended the same
+    way in both (completed, or failed with the solver); and the runs whose ending changed
+    (their metrics are not comparable: a peak up to a failure is not the flight's peak)."""
+    dev, changed = {}, {}
     for case, ref in baseline.items():
+        new_run = current[case]
+        if (ref["error"] is None) != (new_run["error"] is None):
+            changed[case] = {"baseline": ref, "current": new_run}
+            continue
         for key, value in ref.items():
             if key == "error":
                 continue
-            new = current[case][key]
+            new = new_run[key]
             if value is None or new is None:
                 dev[f"{case} {key}"] = None if value != new else 0.0
                 continue
             dev[f"{case} {key}"] = abs(new - value) / max(abs(value), 1e-12)
-    return dev
+    return dev, changed
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--baseline", action="store_true", help="store as the reference")
+    ap.add_argument("--replay", action="store_true",
+                    help="recompute the deviations of the stored runs (no flying)")  # fmt: skip
     provenance.add_dirty_option(ap)
     args = ap.parse_args(argv)
     prov = provenance.start(ROOT, args.allow_dirty)
@@ -126,21 +137,23 @@ def main(argv: list[str] | None = None) -> None:
 
     limit_compute_threads(1)
     old = json.loads(OUT.read_text()) if OUT.exists() else {}
-    results = fly_all()
-    commit = provenance.git_commit(ROOT)
+    if args.replay:
+        results, commit = old["current"], old["current_commit"]
+    else:
+        results, commit = fly_all(), provenance.git_commit(ROOT)
     if args.baseline:
         data = {"baseline": results, "baseline_commit": commit}
     else:
         if "baseline" not in old:
             raise SystemExit(f"no baseline in {OUT}: run with --baseline first")
-        dev = deviations(old["baseline"], results)
+        dev, changed = deviations(old["baseline"], results)
         worst = max((d for d in dev.values() if d is not None), default=0.0)
         data = {"baseline": old["baseline"], "baseline_commit": old["baseline_commit"],
                 "current": results, "current_commit": commit, "deviation": dev,
                 "max_deviation": worst, "tolerance": TOLERANCE,
-                "within_1_percent": bool(worst <= TOLERANCE
-                                         and None not in dev.values())}  # fmt: skip
-        print(f"max deviation {100 * worst:.3f} %")
+                "within_1_percent": bool(worst <= TOLERANCE and None not in dev.values()),
+                "ending_changed": changed}  # fmt: skip
+        print(f"max deviation {100 * worst:.3f} %; runs that ended differently: {list(changed)}")
     prov.write_json(OUT, data)
     print(f"wrote {OUT}")
 
