@@ -5,7 +5,8 @@ at ``structure="nonlinear"`` and ``"modal"`` (σ = 1.5, the tasks' default Δt a
 random controls every agent step (an RL-like episode), and writes
 ``benchmarks/results/truth_step.json``:
 
-* agent steps/s of an unprofiled run (after a warm-up that fills the wake);
+* agent steps/s of an unprofiled run (after a warm-up that fills the wake), and its mean
+  coupling passes (of the last simulation step of each agent step);
 * the profiled run's time split into lattice geometry, induced velocities (the Biot-Savart
   kernels: wake on the bound lattice and every vortex on the wake's points), the bound
   influence matrix, the bound-circulation solve, aerodynamic loads, structure <-> aero mapping,
@@ -40,7 +41,8 @@ STRUCTURES = ("nonlinear", "modal")
 CATEGORIES = (
     ("induced velocities (Biot-Savart)", lambda f, n: "biot_savart" in f and "normalwash" not in n),
     ("bound influence matrix", lambda f, n: "biot_savart" in f or "influence" in n),
-    ("bound-circulation solve", lambda f, n: ("uvlm" in f and ("factor" in n or "solve" in n))
+    ("bound-circulation solve", lambda f, n: ("uvlm" in f and ("factor" in n or "solve" in n
+                                                                or "refined" in n))
      or "lu_solve" in n or "getrs" in n or "getrf" in n),
     ("lattice geometry", lambda f, n: "lattice" in f or "grid" in f),
     ("aerodynamic loads", lambda f, n: "forces" in f),
@@ -67,16 +69,21 @@ def _env(task: str, structure: str, **kw):
     return gym.make(task, structure=structure, aero="nonlinear", **kw)
 
 
-def steps_per_second(env, steps: int, warmup: int, seed: int = 0) -> float:
+def steps_per_second(env, steps: int, warmup: int, seed: int = 0) -> tuple[float, float]:
+    """Agent steps/s, and the mean coupling passes of the last simulation step of each agent
+    step, over the timed stretch."""
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     shape = env.action_space.shape
+    sim = env.unwrapped.sim
     for _ in range(warmup):
         env.step(rng.uniform(-1, 1, shape).astype(np.float32))
+    passes = 0
     t = time.perf_counter()
     for _ in range(steps):
         env.step(rng.uniform(-1, 1, shape).astype(np.float32))
-    return steps / (time.perf_counter() - t)
+        passes += sim.iterations
+    return steps / (time.perf_counter() - t), passes / steps
 
 
 def sim_steps_per_second(steps: int, wake_panels: int = 20, chordwise_panels: int = 4) -> dict:
@@ -144,11 +151,12 @@ def main(argv: list[str] | None = None) -> None:
     for task in TASKS:
         for structure in STRUCTURES:
             env = _env(task, structure)
-            rate = steps_per_second(env, args.steps, warmup)
+            rate, passes = steps_per_second(env, args.steps, warmup)
             shares = profile(env, args.steps, warmup)
             cases[f"{task} structure={structure}"] = {"agent_steps_per_s": rate,
+                                                      "coupling_passes": passes,
                                                       "time_shares": shares}  # fmt: skip
-            print(f"{task} {structure}: {rate:.1f} agent steps/s; "
+            print(f"{task} {structure}: {rate:.1f} agent steps/s, {passes:.2f} passes; "
                   + ", ".join(f"{k} {100 * v:.0f} %" for k, v in shares.items()), flush=True)
             env.close()
     growth = {"wake_rows": {}, "chordwise_panels": {}}
