@@ -409,3 +409,19 @@ def test_failed_step_is_retried_as_half_steps(monkeypatch):
     integ.step()
     assert np.isclose(integ.state.time, 0.1) and integ.dt == 0.1
     assert np.allclose(integ.state.pos, ref.state.pos, atol=1e-12)
+
+
+def test_gathered_newton_matrix_is_the_bsr_conversion():
+    """Reference: scipy's BSR -> CSC conversion of the 6x6 blocks. The cached gather layout of
+    BeamModel.sparse_matrix must give the same matrix entry by entry (pattern and values),
+    with and without the rigid-body rows, for blocks other than the ones it was built from."""
+    model, _ = flying_frame()
+    rng = np.random.default_rng(3)
+    for with_rigid in (True, False, True):
+        blocks = rng.normal(size=(model.n_blocks, 6, 6))
+        a = model.sparse_matrix(blocks, with_rigid)
+        b = model._sparse_matrix(blocks, with_rigid)
+        assert model._csc_layout[with_rigid] is not None  # the gather was taken
+        assert np.array_equal(a.indptr, b.indptr) and np.array_equal(a.indices, b.indices)
+        assert np.array_equal(a.data, b.data)
+

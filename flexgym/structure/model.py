@@ -419,7 +419,37 @@ class BeamModel:
         return nb.astype(np.int64), rb.astype(np.int64)
 
     def sparse_matrix(self, blocks: np.ndarray, with_rigid: bool) -> sp.csc_matrix:
-        """Global matrix from the 6x6 blocks (rigid row/column only if ``with_rigid``)."""
+        """Global matrix from the 6x6 blocks (rigid row/column only if ``with_rigid``).
+
+        The pattern is fixed: the first call per ``with_rigid`` converts block-entry numbers to
+        CSC (the conversion's own entry order), later calls gather the blocks' values into it
+        (Newmark builds this matrix at every Newton iterate; the BSR -> CSC conversion cost
+        five times the gather)."""
+        layouts = self.__dict__.setdefault("_csc_layout", {})  # also on models built before it
+        if with_rigid not in layouts:
+            numbered = (np.arange(blocks.size, dtype=float) + 1.0).reshape(blocks.shape)
+            pattern = self._sparse_matrix(numbered, with_rigid)
+            entries = pattern.data.astype(np.int64) - 1
+            layouts[with_rigid] = (entries, pattern.indices, pattern.indptr, pattern.shape)
+            plain = self._sparse_matrix(blocks, with_rigid)
+            gathered = self._gathered(blocks, layouts[with_rigid])
+            # the gather must be the conversion (no merged or dropped entries): else keep it
+            if not (np.array_equal(pattern.data, entries + 1.0)
+                    and np.array_equal(plain.indptr, gathered.indptr)
+                    and np.array_equal(plain.indices, gathered.indices)
+                    and np.array_equal(plain.data, gathered.data)):  # fmt: skip
+                layouts[with_rigid] = None
+        layout = layouts[with_rigid]
+        if layout is None:
+            return self._sparse_matrix(blocks, with_rigid)
+        return self._gathered(blocks, layout)
+
+    @staticmethod
+    def _gathered(blocks: np.ndarray, layout: tuple) -> sp.csc_matrix:
+        entries, indices, indptr, shape = layout
+        return sp.csc_matrix((blocks.reshape(-1)[entries], indices, indptr), shape=shape)
+
+    def _sparse_matrix(self, blocks: np.ndarray, with_rigid: bool) -> sp.csc_matrix:
         if with_rigid:
             n = self.n_dof
             mat = sp.bsr_matrix(
