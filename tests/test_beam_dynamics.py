@@ -425,3 +425,23 @@ def test_gathered_newton_matrix_is_the_bsr_conversion():
         assert np.array_equal(a.indptr, b.indptr) and np.array_equal(a.indices, b.indices)
         assert np.array_equal(a.data, b.data)
 
+
+def test_natural_column_order_gives_the_same_flight(monkeypatch):
+    """Reference: the flying frame's pulse response with SuperLU's default column order
+    (COLAMD). The natural order of the Newton factorizations must give the same states to
+    1e-9 relative after 5 s (Newton tolerance 1e-9)."""
+    import flexgym.structure.dynamic as dynamic
+
+    model, tip = flying_frame()
+    out = []
+    for order in ("COLAMD", "NATURAL"):
+        monkeypatch.setattr(dynamic, "NEWTON_COLUMN_ORDER", order)
+        integ = NewmarkIntegrator(model, 0.1, loads=_pulse_loads(model, tip), free_flying=True)
+        integ.initialize(BeamState.undeformed(model.nodes0))
+        integ.run(50)
+        out.append(integ.state)
+    a, b = out
+    for f in ("pos", "rot", "vel", "rotvel"):
+        ref = getattr(a, f)
+        assert np.abs(getattr(b, f) - ref).max() <= 1e-9 * (1.0 + np.abs(ref).max())
+    assert np.abs(b.beta - a.beta).max() <= 1e-9 * (1.0 + np.abs(a.beta).max())

@@ -34,6 +34,11 @@ from flexgym.threads import limited
 
 PrescribedMotion = Callable[[float], tuple[np.ndarray, np.ndarray]]
 
+#: SuperLU column order of the Newton matrix: the beam's node-by-node numbering is nearly banded
+#: (bordered by the six rigid-body rows), and COLAMD's reordering costs more than it saves (HALE,
+#: 390 DoF: 0.64 against 1.2 ms per factorization; same solution to round-off)
+NEWTON_COLUMN_ORDER = "NATURAL"
+
 
 @dataclass
 class StepReport:
@@ -319,7 +324,8 @@ class NewmarkIntegrator:
             ref = max(res, 1e-300) if ref is None else ref
             history.append(res)
             try:
-                dx = spla.splu(self.asm.matrix(with_rigid=self.free_flying)).solve(-r)
+                dx = spla.splu(self.asm.matrix(with_rigid=self.free_flying),
+                               permc_spec=NEWTON_COLUMN_ORDER).solve(-r)  # fmt: skip
             except RuntimeError as exc:
                 raise ConvergenceError(
                     f"singular iteration matrix at t = {st.time:.6g}", st, r.copy(), history
