@@ -75,9 +75,9 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     prov = provenance.start(ROOT, args.allow_dirty)
     import gymnasium as gym
+    from flexgym.envs.base import limit_compute_threads
 
     import flexgym  # noqa: F401
-    from flexgym.envs.base import limit_compute_threads
 
     limit_compute_threads(1)
     cases = {}
