@@ -35,7 +35,7 @@ obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 
 * **v1** (current): every task defaults to the fast fidelity (`structure="modal"`,
   `aero="reduced"`: the balanced truncation of Eq. 14, thousands of steps per second); the truth
-  (geometrically-exact beam + nonlinear UVLM, 5-19 agent steps per second) is
+  (geometrically-exact beam + nonlinear UVLM, 5-40 agent steps per second: README, benchmarks) is
   `structure="nonlinear", aero="nonlinear"`. The levels are placed by the fidelity-gap map
   (docs/fidelity_gap.md). New in v1: `flexgym/BankTracking-v1`, the maneuver task.
 * **v0** (deprecated, kept so that the first release's results replay): the nonlinear UVLM by
