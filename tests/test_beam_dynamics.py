@@ -409,3 +409,39 @@ def test_failed_step_is_retried_as_half_steps(monkeypatch):
     integ.step()
     assert np.isclose(integ.state.time, 0.1) and integ.dt == 0.1
     assert np.allclose(integ.state.pos, ref.state.pos, atol=1e-12)
+
+
+def test_gathered_newton_matrix_is_the_bsr_conversion():
+    """Reference: scipy's BSR -> CSC conversion of the 6x6 blocks. The cached gather layout of
+    BeamModel.sparse_matrix must give the same matrix entry by entry (pattern and values),
+    with and without the rigid-body rows, for blocks other than the ones it was built from."""
+    model, _ = flying_frame()
+    rng = np.random.default_rng(3)
+    for with_rigid in (True, False, True):
+        blocks = rng.normal(size=(model.n_blocks, 6, 6))
+        a = model.sparse_matrix(blocks, with_rigid)
+        b = model._sparse_matrix(blocks, with_rigid)
+        assert model._csc_layout[with_rigid] is not None  # the gather was taken
+        assert np.array_equal(a.indptr, b.indptr) and np.array_equal(a.indices, b.indices)
+        assert np.array_equal(a.data, b.data)
+
+
+def test_natural_column_order_gives_the_same_flight(monkeypatch):
+    """Reference: the flying frame's pulse response with SuperLU's default column order
+    (COLAMD). The natural order of the Newton factorizations must give the same states to
+    1e-9 relative after 5 s (Newton tolerance 1e-9)."""
+    import flexgym.structure.dynamic as dynamic
+
+    model, tip = flying_frame()
+    out = []
+    for order in ("COLAMD", "NATURAL"):
+        monkeypatch.setattr(dynamic, "NEWTON_COLUMN_ORDER", order)
+        integ = NewmarkIntegrator(model, 0.1, loads=_pulse_loads(model, tip), free_flying=True)
+        integ.initialize(BeamState.undeformed(model.nodes0))
+        integ.run(50)
+        out.append(integ.state)
+    a, b = out
+    for f in ("pos", "rot", "vel", "rotvel"):
+        ref = getattr(a, f)
+        assert np.abs(getattr(b, f) - ref).max() <= 1e-9 * (1.0 + np.abs(ref).max())
+    assert np.abs(b.beta - a.beta).max() <= 1e-9 * (1.0 + np.abs(a.beta).max())

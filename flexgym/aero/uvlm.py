@@ -60,6 +60,11 @@ WAKE_ENDS = ("semi-infinite", "finite")
 
 VelocityField = Callable[[np.ndarray, float], np.ndarray]
 _EMPTY3 = np.zeros((3, 0))
+#: iterative refinement of a reused AIC factorization: sweeps, and the backward error it must
+#: reach to be accepted (a direct LU solve reaches ~ n eps; 1e-12 leaves Γ within ~1e-10
+#: relative of the direct solution at the lattices' condition numbers, ~1e2)
+_REFINE_SWEEPS = 4
+_REFINE_TOL = 1e-12
 
 
 @dataclass
@@ -149,6 +154,8 @@ class UVLM:
         self._lu: tuple | None = None
         self._lu_key: np.ndarray | None = None
         self.n_factorizations = 0  # how often the bound AIC was (re)factorized
+        self.n_refined = 0  # unsteady solves refined from an older factorization instead
+        self._wake_cache: tuple | None = None  # (t_n wake, its circulations, dt, velocity)
         self._geo: Geometry | None = None
         self._gamma: np.ndarray | None = None
         self._wx: list[np.ndarray] = []
@@ -263,13 +270,41 @@ class UVLM:
         )
         return np.asarray(kn @ self.lattice.S)
 
-    def _unsteady_lu(self, geo: Geometry) -> tuple:
-        # the bound-bound AIC is invariant under translation: key on X - X_0
+    def _unsteady_solve(self, geo: Geometry, rhs: np.ndarray) -> np.ndarray:
+        """Bound circulation of the unsteady AIC system A Γ = rhs at ``geo``.
+
+        The bound-bound AIC is invariant under translation: the factorization is reused as it
+        is while X - X_0 is unchanged. A lattice that moved a little (the next coupling pass or
+        time step of a flexible aircraft) solves with the last factorization as the
+        preconditioner of an iterative refinement, accepted once the residual reaches the
+        round-off level of a direct solve; a larger change refactors."""
         key = geo.X - geo.X[0]
-        if self._lu is None or self._lu_key is None or not np.array_equal(key, self._lu_key):
-            self._lu = self._factor(self._bound_aic(geo))
-            self._lu_key = key
-        return self._lu
+        if self._lu is not None and self._lu_key is not None and np.array_equal(key, self._lu_key):
+            return self._solve(self._lu, rhs)
+        A = self._bound_aic(geo)
+        if self._lu is not None:
+            gamma = self._refined(A, rhs)
+            if gamma is not None:
+                return gamma
+        self._lu = self._factor(A)
+        self._lu_key = key
+        return self._solve(self._lu, rhs)
+
+    def _refined(self, A: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+        """Γ from the last factorization refined against ``A`` (None if it does not reach
+        :data:`_REFINE_TOL` in :data:`_REFINE_SWEEPS` sweeps)."""
+        g = sla.lu_solve(self._lu, rhs, check_finite=False)
+        scale = np.abs(A).sum(axis=1).max()
+        for _ in range(_REFINE_SWEEPS):
+            r = rhs - A @ g
+            # backward error relative to |A| |Γ| + |rhs|, what a direct LU solve reaches
+            if np.abs(r).max() <= _REFINE_TOL * (scale * np.abs(g).max() + np.abs(rhs).max()):
+                if not np.all(np.isfinite(g)):
+                    return None
+                self.n_refined += 1
+                return g
+            g = g + sla.lu_solve(self._lu, r, check_finite=False)
+        return None
 
     def _result(
         self, t: float, geo: Geometry, gamma: np.ndarray, dgdt: np.ndarray, forces: AeroForces
@@ -401,6 +436,9 @@ class UVLM:
         the march starts without a starting vortex.
         """
         self._dt = self._check_dt(dt)
+        # a new march forgets the last one: its factorization would only change Γ by round-off
+        # through the refinement, but a reset must repeat a flight exactly
+        self._lu = self._lu_key = self._wake_cache = None
         lat = self.lattice
         if from_steady:
             res = self.solve_steady(vertices, u_ext, t0, velocities)
@@ -423,7 +461,7 @@ class UVLM:
         u_all = self._u(u_ext, np.concatenate([geo.colloc, geo.mid]), t0)
         u_c, u_mid = u_all[: lat.n_r], u_all[lat.n_r :]
         rhs = -self._ext_normalwash(geo, u_ext, t0, u_c)
-        gamma = self._solve(self._unsteady_lu(geo), rhs)
+        gamma = self._unsteady_solve(geo, rhs)
         self._wx = [geo.P[te][None].copy() for te in lat.te_rv]
         self._wg = [np.zeros((0, n)) for n in lat.N]
         dgdt = np.zeros_like(gamma)
@@ -452,6 +490,20 @@ class UVLM:
         """Time of the current solution."""
         return self._t
 
+    def _wake_velocity_reused(
+        self, tg: np.ndarray, wx: list[np.ndarray], wg: list[np.ndarray], dt: float
+    ) -> np.ndarray:
+        """Wake-induced velocity at ``tg``: the rings shed before t_n from the first pass of
+        this step (see :meth:`step`), plus the newest ring row. Ring superposition: the two
+        parts' segments sum to the wake's."""
+        c = self._wake_cache
+        # identity: a step redone from a checkpoint starts from the same t_n wake objects
+        if c is None or c[0] is not self._wx or c[1] is not self._wg or c[2] != dt:
+            older = self._ind(tg, *self._wake_segments([x[1:] for x in wx], [g[1:] for g in wg]))
+            self._wake_cache = c = (self._wx, self._wg, dt, older)
+        newest = self._ind(tg, *self._wake_segments([x[:2] for x in wx], [g[:1] for g in wg]))
+        return c[3] + newest
+
     @limited
     def step(
         self,
@@ -459,11 +511,20 @@ class UVLM:
         u_ext: VelocityField,
         velocities: Sequence[np.ndarray] | None = None,
         dt: float | None = None,
+        reuse_wake: bool = False,
     ) -> AeroResult:
         """Advance from t_n to t_{n+1} = t_n + dt with the lattice at t_{n+1}.
 
         ``vertices``/``velocities`` describe the surfaces at t_{n+1} (e.g. built from beam
-        nodes with :meth:`Surface.vertices`, control deflections included)."""
+        nodes with :meth:`Surface.vertices`, control deflections included).
+
+        ``reuse_wake``: when this step is redone from a :meth:`checkpoint` (a coupling pass),
+        the velocity induced by the wake rings shed before t_n (which do not move between
+        passes) is reused from the first pass at that pass's collocation and segment points;
+        the newest ring row, attached to the moving trailing edge, is recomputed. The targets
+        move only by the change of the structure between passes (sub-millimetre on the HALE),
+        so the forces differ by ~1e-5 relative (5e-5 for a 1 mm move one quarter chord ahead
+        of the older wake), below a coupling tolerance."""
         if self._gamma is None or self._geo is None:
             raise RuntimeError("call start() (or solve_steady()) before step()")
         if dt is None:
@@ -506,16 +567,18 @@ class UVLM:
             wg.append(g)
 
         # (4) solve the bound circulation at t_{n+1}
-        a_w, b_w, g_w = self._wake_segments(wx, wg)
         n_r = lat.n_r
         tg = np.concatenate([geo.colloc, geo.mid])
         u_all = self._u(u_ext, tg, t_new)
-        uw_all = self._ind(tg, a_w, b_w, g_w)
+        if reuse_wake:
+            uw_all = self._wake_velocity_reused(tg, wx, wg, dt)
+        else:
+            uw_all = self._ind(tg, *self._wake_segments(wx, wg))
         rhs = -(
             self._ext_normalwash(geo, u_ext, t_new, u_all[:n_r])
             + np.einsum("ij,ij->i", uw_all[:n_r], geo.normal)
         )
-        gamma = self._solve(self._unsteady_lu(geo), rhs)
+        gamma = self._unsteady_solve(geo, rhs)
         dgdt = (gamma - gamma_old) / dt
         forces = self._loads(geo, gamma, dgdt, u_all[n_r:], uw_all[n_r:])
         self._wx, self._wg = wx, wg

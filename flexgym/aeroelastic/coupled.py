@@ -66,6 +66,15 @@ def _unflat(x: np.ndarray, like: list[np.ndarray]) -> list[np.ndarray]:
     return [p.reshape(a.shape) for p, a in zip(np.split(x, splits), like)]
 
 
+def _newton_guess(integrator) -> object | None:
+    """What the structure integrator's ``step(guess=...)`` restarts Newton from (its solution
+    of the pass just done), or None when it cannot restart."""
+    if isinstance(integrator, NewmarkIntegrator):
+        return integrator.state
+    guess = getattr(integrator, "newton_guess", None)
+    return guess() if guess is not None else None
+
+
 def _still_air(points: np.ndarray, t: float) -> np.ndarray:
     return np.zeros_like(points)
 
@@ -152,6 +161,8 @@ class CoupledSimulation:
     relaxation: float = 1.0
     coupling: str = "quasi-newton"
     coupling_reuse: int = 8
+    #: coupling passes reuse the velocity of the wake shed before t_n (UVLM.step reuse_wake)
+    reuse_wake_velocity: bool = True
     gravity: float = GRAVITY
     controls: dict = field(default_factory=dict)
     thrust: float | None = None
@@ -187,6 +198,7 @@ class CoupledSimulation:
         self.controls = {**self._trim_controls, **self._initial_controls}
         self.thrust = self.trim.thrust if self._initial_thrust is None else self._initial_thrust
         self._forces_g: list[np.ndarray] | None = None
+        self._thrust_cache: tuple | None = None
         self._root_elements = [root_element(self.aircraft, w) for w in ("right_wing", "left_wing")]
         self._euler_prev: np.ndarray | None = None
         self.converged = True
@@ -208,7 +220,14 @@ class CoupledSimulation:
         x_a = self.aircraft.aero_map.vertices(st, self.controls)
         f_a = [f @ c_ag.T for f in self._forces_g]
         aero = self.aircraft.aero_map.nodal_loads(st, x_a, f_a)
-        return combine_loads(st.pos.shape[0], aero, thrust_loads(self.aircraft, self.thrust))
+        return combine_loads(st.pos.shape[0], aero, self._thrust_loads())
+
+    def _thrust_loads(self):
+        """The thrust's nodal loads, rebuilt only when the thrust changes (they are asked for at
+        every Newton iterate of the structure)."""
+        if self._thrust_cache is None or self._thrust_cache[0] != self.thrust:
+            self._thrust_cache = (self.thrust, thrust_loads(self.aircraft, self.thrust))
+        return self._thrust_cache[1]
 
     # ---- inputs ------------------------------------------------------------------------------
     def _checked_controls(self, controls: dict | None) -> dict[str, float]:
@@ -280,8 +299,7 @@ class CoupledSimulation:
         snap = uv.checkpoint()
         guess = self._forces_g
         iterations = 0
-        st = None
-        warm = isinstance(integ, NewmarkIntegrator)  # it can restart Newton from the last pass
+        warm = None  # the last pass's structural solution, to restart Newton from
         qn = self._qn
         if qn is not None:
             qn.start_step()
@@ -290,7 +308,7 @@ class CoupledSimulation:
             integ.restore(cp)
             self._forces_g = guess
             try:
-                integ.step(guess=st) if warm and st is not None else integ.step()
+                integ.step(guess=warm) if warm is not None else integ.step()
             except ConvergenceError:
                 if qn is None or not qn.used_pairs:
                     raise
@@ -303,9 +321,10 @@ class CoupledSimulation:
                 self._forces_g = guess
                 integ.step()
             st = integ.state
+            warm = _newton_guess(integ)
             uv.restore(snap)
             _, x_g, v_g = self._lattice_g(st)
-            res = uv.step(x_g, self.u_ext, velocities=v_g)
+            res = uv.step(x_g, self.u_ext, velocities=v_g, reuse_wake=self.reuse_wake_velocity)
             new = res.forces.vertex
             num = sum(float(np.abs(a - b).max()) for a, b in zip(new, guess))
             den = max(sum(float(np.abs(a).max()) for a in new), 1e-12)
