@@ -10,13 +10,15 @@ on:
 * the compiled real-valued structure <-> aero map (``AeroStructureMap``; off: the general path);
 * the modal Newton restarted from the previous coupling pass (``ModalIntegrator.newton_guess``);
 * the refined reuse of the UVLM's AIC factorization (``flexgym.aero.uvlm._REFINE_SWEEPS``);
-* the reuse of the older wake's induced velocity across coupling passes
-  (``CoupledSimulation.reuse_wake_velocity``);
+* with ``--wake-reuse`` only (opt-in, not exact: it moves the validation trajectories by up
+  to 1.7e-5 of their scale), the reuse of the older wake's induced velocity across coupling
+  passes (``CoupledSimulation.reuse_wake_velocity``);
 * the nonlinear beam's Newton matrix gathered into a cached CSC layout
   (``BeamModel.sparse_matrix``; off: converted from BSR) and factorized in its natural column
   order (``flexgym.structure.dynamic.NEWTON_COLUMN_ORDER``; off: COLAMD).
 
-Writes ``benchmarks/results/truth_levers.json``: per case the median agent steps/s of the
+Writes ``benchmarks/results/truth_levers.json`` (``truth_levers_wake_reuse.json`` with
+``--wake-reuse``): per case the median agent steps/s of the
 blocks with the levers off and on, and their ratio. Run: ``python
 benchmarks/bench_truth_levers.py`` (about 10 minutes on one core).
 """
@@ -40,8 +42,9 @@ TASKS = ("flexgym/RollRecovery-v1", "flexgym/GustLoadAlleviation-v1")
 STRUCTURES = ("nonlinear", "modal")
 
 
-def switches(env):
-    """(on, off): every lever of issue 23 on / off in this env's simulation."""
+def switches(env, wake_reuse: bool = False):
+    """(on, off): every default lever of issue 23 on / off in this env's simulation; with
+    ``wake_reuse`` "on" includes the opt-in reuse of the older wake's velocity."""
     import flexgym.aero.uvlm as uvlm_module
     import flexgym.aeroelastic.coupled as coupled
     import flexgym.structure.dynamic as dynamic
@@ -59,7 +62,7 @@ def switches(env):
         amap._is_real = AeroStructureMap._is_real if on else (lambda state: False)
         coupled._newton_guess = guess if on else newmark_only
         uvlm_module._REFINE_SWEEPS = sweeps if on else 0
-        sim.reuse_wake_velocity = on
+        sim.reuse_wake_velocity = on and wake_reuse
         # an empty layout cache is rebuilt on the next call; None entries mean "convert"
         model.__dict__["_csc_layout"] = {} if on else {True: None, False: None}
         dynamic.NEWTON_COLUMN_ORDER = order if on else "COLAMD"
@@ -71,6 +74,8 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--blocks", type=int, default=4, help="blocks per setting")
     ap.add_argument("--steps", type=int, default=15, help="timed agent steps per block")
+    ap.add_argument("--wake-reuse", action="store_true",
+                    help="'on' includes the opt-in CoupledSimulation.reuse_wake_velocity")
     provenance.add_dirty_option(ap)
     args = ap.parse_args(argv)
     prov = provenance.start(ROOT, args.allow_dirty)
@@ -84,7 +89,7 @@ def main(argv: list[str] | None = None) -> None:
     for task in TASKS:
         for structure in STRUCTURES:
             env = gym.make(task, structure=structure, aero="nonlinear")
-            on, off = switches(env)
+            on, off = switches(env, args.wake_reuse)
             shape = env.action_space.shape
             rates = {"off": [], "on": []}
             for block in range(2 * args.blocks):
@@ -106,9 +111,10 @@ def main(argv: list[str] | None = None) -> None:
                 "speedup": on_rate / off_rate, "blocks": rates}  # fmt: skip
             print(f"{task} {structure}: off {off_rate:.2f}, on {on_rate:.2f} agent steps/s "
                   f"(x{on_rate / off_rate:.2f})", flush=True)  # fmt: skip
-    prov.write_json(OUT, {"cases": cases, "steps_per_block": args.steps, "sigma": 1.5,
-                          "threads": 1})  # fmt: skip
-    print(f"wrote {OUT}")
+    out = OUT.with_name("truth_levers_wake_reuse.json") if args.wake_reuse else OUT
+    prov.write_json(out, {"cases": cases, "steps_per_block": args.steps, "sigma": 1.5,
+                          "threads": 1, "wake_reuse": args.wake_reuse})  # fmt: skip
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -161,8 +161,11 @@ class CoupledSimulation:
     relaxation: float = 1.0
     coupling: str = "quasi-newton"
     coupling_reuse: int = 8
-    #: coupling passes reuse the velocity of the wake shed before t_n (UVLM.step reuse_wake)
-    reuse_wake_velocity: bool = True
+    #: coupling passes reuse the velocity of the wake shed before t_n (UVLM.step reuse_wake),
+    #: evaluated at the first pass's points: opt-in, since it is not exact (the lattice moves
+    #: between passes): it moves the committed validation trajectories by up to 1.7e-5 of their
+    #: scale (tests/test_replay.py holds them to 1e-5) for about 1.1-1.2x in speed
+    reuse_wake_velocity: bool = False
     gravity: float = GRAVITY
     controls: dict = field(default_factory=dict)
     thrust: float | None = None
