@@ -1,0 +1,48 @@
+"""The earliest recovery the roll task's actuators allow (agents/roll_bound.py).
+
+References: the stored table (agents/results/roll_bound.json, written by
+``python -m agents.roll_bound``) is replayed from its own stored pulse responses and free
+response (first medium and hard episodes): the bisection must find the stored m*, the program
+must be infeasible one step earlier (m* is the earliest), and the history it returns must meet
+the actuator bounds and hold |φ| ≤ 1 deg from m* on the linear model (checked by an independent
+superposition, not by the program). The rate limit must bind (dropping it shortens T*).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from agents import roll_bound as rb
+
+TOL = 1e-6  # of the 1 deg band and of δ_max: HiGHS's feasibility tolerance is 1e-7
+
+
+@pytest.fixture(scope="module")
+def stored():
+    return json.loads(rb.OUT.read_text())
+
+
+@pytest.mark.parametrize("level", rb.LEVELS)
+def test_recovery_bound_replays_the_stored_table(stored, level):
+    pulses = np.array(stored["pulses"])
+    dmax, dstep = np.array(stored["limit_rad"]), np.array(stored["rate_step_rad"])
+    d = stored["levels"][level]
+    phi0 = np.array(d["replay"]["phi0"])
+    row = next(r for r in d["episodes"] if r["seed"] == d["replay"]["seed"])
+    m = rb.min_recovery_step(phi0, pulses, dmax, dstep)
+    assert m == row["m_star"], (m, row["m_star"])
+    assert m > 0 and not rb.feasible(phi0, pulses, dmax, dstep, m - 1)
+    history = rb.least_deflection(phi0, pulses, dmax, dstep, m)
+    phi = rb.predict(phi0, pulses, history)
+    assert np.abs(phi[m:]).max() <= math.radians(rb.RECOVERED_DEG) * (1 + TOL)
+    assert np.all(np.abs(history) <= dmax * (1 + TOL))
+    steps = np.diff(np.vstack([np.zeros(3), history]), axis=0)
+    assert np.all(np.abs(steps) <= dstep * (1 + TOL) + 1e-12)
+    # the rate limit binds: without it the wings could be level earlier
+    free = rb.min_recovery_step(phi0, pulses, dmax, dstep, rate_limited=False)
+    assert free < m
+    assert rb.recovery_time(free, stored["dt"]) == row["t_star_without_rate_limit"]
