@@ -57,6 +57,7 @@ INPUTS = ("aileron", "rudder", "elevator")
 #: pulse response, stored as ``elevator_to_aileron``, is ~1e-8 of the aileron's), so it is held
 #: at trim and the programs are a third smaller
 ROLL_INPUTS = 2
+FIRST_GUESS = 60  # steps: the search's start without a similar episode's m* (3 s)
 TRIM_START = {"roll_deg": 0.0, "sideslip_deg": 0.0, "rates_deg": (0.0, 0.0, 0.0)}
 
 
@@ -143,12 +144,22 @@ def _program(phi0, pulses, dmax, dstep, first: int, rate_limited: bool = True):
     return sp.vstack(blocks).tocsr(), np.concatenate(rhs), [(-1.0, 1.0)] * (m * n)
 
 
+def _solve(c, a, b, bounds):
+    """HiGHS's interior-point method, then its dual simplex if that fails: the simplex stalled
+    (> 30 s against 2 s) on the programs one or two steps from m*, where the feasible set
+    shrinks to a point, and the interior-point method failed ("Solve error") on a few far
+    from it. Returns the last result (status 0: solved, 2: infeasible, else failed)."""
+    for method, options in (("highs-ipm", {}), ("highs-ds", {"time_limit": 120.0})):
+        res = linprog(c, A_ub=a, b_ub=b, bounds=bounds, method=method, options=options)
+        if res.status in (0, 2):
+            break
+    return res
+
+
 def feasible(phi0, pulses, dmax, dstep, first: int, rate_limited: bool = True) -> bool:
     """Whether some admissible history holds |φ_j| ≤ 1 deg for every j ≥ ``first``."""
     a, b, bounds = _program(phi0, pulses, dmax, dstep, first, rate_limited)
-    # the interior-point method: the dual simplex stalled (> 30 s against 2 s) on the
-    # programs one or two steps from m*, where the feasible set shrinks to a point
-    res = linprog(np.zeros(a.shape[1]), A_ub=a, b_ub=b, bounds=bounds, method="highs-ipm")
+    res = _solve(np.zeros(a.shape[1]), a, b, bounds)
     if res.status == 2:
         return False
     if res.status != 0:
@@ -165,8 +176,7 @@ def least_deflection(phi0, pulses, dmax, dstep, first: int, rate_limited: bool =
     a2 = sp.vstack([sp.hstack([a, sp.csr_matrix((a.shape[0], nx))]),
                     sp.hstack([eye, -eye]), sp.hstack([-eye, -eye])]).tocsr()  # fmt: skip
     b2 = np.concatenate([b, np.zeros(2 * nx)])
-    res = linprog(np.r_[np.zeros(nx), np.ones(nx)], A_ub=a2, b_ub=b2,
-                  bounds=bounds + [(0.0, 1.0)] * nx, method="highs-ipm")  # fmt: skip
+    res = _solve(np.r_[np.zeros(nx), np.ones(nx)], a2, b2, bounds + [(0.0, 1.0)] * nx)
     if res.status != 0:
         raise BoundError(f"least-deflection program from step {first} failed (status "
                          f"{res.status}): {res.message}")  # fmt: skip
@@ -185,7 +195,7 @@ def min_recovery_step(phi0, pulses, dmax, dstep, rate_limited: bool = True,
     def ok(m: int) -> bool:
         return m >= n or (m >= 0 and feasible(phi0, pulses, dmax, dstep, m, rate_limited))
 
-    g = min(max(n // 2 if guess is None else int(guess), 0), n - 1)
+    g = min(max(FIRST_GUESS if guess is None else int(guess), 0), n - 1)
     width = 1
     if ok(g):  # feasible at hi, infeasible at lo (m = −1 counts as infeasible)
         hi, lo = g, g - width
@@ -244,8 +254,7 @@ def bound_level(level: str, episodes: int, pulses: np.ndarray) -> dict:
         print(f"{level} seed {seeds[e]}: bank {rows[-1]['start_bank_deg']:6.1f} deg, T* "
               f"{rows[-1]['t_star']:5.2f} s", flush=True)  # fmt: skip
     # the rate limit's share, on the replayed episode only (each search costs a minute)
-    free = min_recovery_step(phi0[0], p, lim, rate, rate_limited=False,
-                             guess=rows[0]["m_star"])
+    free = min_recovery_step(phi0[0], p, lim, rate, rate_limited=False, guess=rows[0]["m_star"])
     rows[0]["t_star_without_rate_limit"] = recovery_time(free, dt)
     flown = fly(venv, histories, seeds)
     venv.close()
