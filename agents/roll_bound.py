@@ -78,21 +78,33 @@ def limits(venv) -> tuple[np.ndarray, np.ndarray, float]:
     return np.array([a.limit for a in acts]), np.array([a.rate for a in acts]) * dt, dt
 
 
-def fly(venv, deflections: np.ndarray, seeds: list[int], options: dict | None = None) -> dict:
+def _shipped_lqr():
+    from agents.classical import LinearFeedback
+    from agents.policies import TRAINED
+
+    return LinearFeedback.load(TRAINED / "flexgym-RollRecovery-v0" / "classical" / "lqr.json")
+
+
+def fly(venv, deflections: np.ndarray, seeds: list[int], options: dict | None = None,
+        policy=None) -> dict:  # fmt: skip
     """Open-loop flight of every sub-env: deflection increments (envs, steps, 3: rad about the
     trim), each commanded exactly (the history must respect the actuator rates). Returns φ
     (envs, steps; rad, after each step), the deflections the env applied (rad about the trim)
-    and the terminations."""
+    and the terminations. With ``policy`` (obs -> action), its actions are flown instead."""
     limit, _, _ = limits(venv)
     n_env, steps, _ = deflections.shape
-    venv.reset(seed=seeds, options=options)
+    obs, _ = venv.reset(seed=seeds, options=options)
     trim = np.array([e._trim_surface[: len(INPUTS)] for e in venv.envs])
     phi = np.full((n_env, steps), np.nan)
     applied = np.full((n_env, steps, len(INPUTS)), np.nan)
     termination = [None] * n_env
     done = np.zeros(n_env, bool)
     for k in range(steps):
-        _, _, term, trunc, info = venv.step((deflections[:, k] / limit).astype(np.float32))
+        if policy is None:
+            action = deflections[:, k] / limit
+        else:
+            action = np.stack([policy(o) for o in obs])
+        obs, _, term, trunc, info = venv.step(action.astype(np.float32))
         live = ~done
         phi[live, k] = np.radians(np.asarray(info["roll_deg"], float))[live]
         now = np.array([e._deflection[: len(INPUTS)] for e in venv.envs])
@@ -240,9 +252,13 @@ def bound_level(level: str, episodes: int, pulses: np.ndarray) -> dict:
     venv = _venv(episodes, level)
     dmax, dstep, dt = limits(venv)
     steps = pulses.shape[1]
-    phi0 = fly(venv, np.zeros((episodes, steps, len(INPUTS))), seeds)["phi"]
-    if np.isnan(phi0).any():
-        raise BoundError(f"an open-loop {level} episode departed: its free response is partial")
+    # the free response φ_0 from the banked start, by superposition about the shipped LQR's
+    # flight (the open loop departs on hard episodes): φ_0 = φ_LQR − Σ_i H_i δ_LQR,i
+    base = fly(venv, np.zeros((episodes, steps, len(INPUTS))), seeds, policy=_shipped_lqr())
+    if np.isnan(base["phi"]).any():
+        raise BoundError(f"the shipped LQR departed on a {level} episode: no reference flight")
+    phi0 = np.array([2 * base["phi"][e] - predict(base["phi"][e], pulses, base["applied"][e])
+                     for e in range(episodes)])  # fmt: skip
     rows, histories = [], np.zeros((episodes, steps, len(INPUTS)))
     guess = None
     p, lim, rate = pulses[:ROLL_INPUTS], dmax[:ROLL_INPUTS], dstep[:ROLL_INPUTS]
