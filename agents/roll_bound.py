@@ -298,22 +298,35 @@ def bound_level(level: str, episodes: int, pulses: np.ndarray) -> dict:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    # one level per process (``--level``: two cores, twice as fast) writes roll_bound_<level>.json
+    level_arg = None
+    if argv is None:
+        import sys
+
+        argv = sys.argv[1:]
+    if "--level" in argv:
+        i = argv.index("--level")
+        level_arg, argv = argv[i + 1], argv[:i] + argv[i + 2 :]
+        if level_arg not in LEVELS:
+            raise ValueError(f"--level must be one of {LEVELS}, got {level_arg!r}")
     args, prov = episodes_cli(__doc__, EPISODES, argv)
+    out_path = OUT if level_arg is None else OUT.with_name(f"roll_bound_{level_arg}.json")
     probe = _venv(1)
     dmax, dstep, dt = limits(probe)
     steps = int(round(probe.envs[0].time_limit / dt))
     probe.close()
     pulses = pulse_responses(steps)
-    levels = {level: bound_level(level, args.episodes, pulses) for level in LEVELS}
+    levels = {level: bound_level(level, args.episodes, pulses)
+              for level in (LEVELS if level_arg is None else (level_arg,))}  # fmt: skip
     out = {"task": TASK, "fidelity": "modal-reduced", "episodes": args.episodes, "dt": dt,
            "steps": steps, "inputs": list(INPUTS), "limit_rad": dmax.tolist(),
            "rate_step_rad": dstep.tolist(), "pulse_rad": PULSE, "pulses": pulses.tolist(),
            "elevator_to_aileron": float(np.abs(pulses[2]).max() / np.abs(pulses[0]).max()),
            "levels": levels}  # fmt: skip
-    prov.write_json(OUT, out)
+    prov.write_json(out_path, out)
     for level, d in levels.items():
         print(f"{level}: {d['summary']}")
-    print(f"wrote {OUT}")
+    print(f"wrote {out_path}")
     return out
 
 
