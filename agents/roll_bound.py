@@ -29,8 +29,9 @@ The return is not bounded here: the reward r = 1 − min(1, c) = max(0, 1 − c)
 quadratic of the state and action, is a convex (not concave) function of c, so its maximum is
 not a convex program (see docs/agents.md, "Bounds for the roll task").
 
-Run ``python -m agents.roll_bound`` (writes agents/results/roll_bound.json; about 10 minutes on
-2 cores).
+Run ``python -m agents.roll_bound --level medium`` and ``--level hard`` (two processes; each
+writes agents/results/roll_bound_<level>.json in about 10 minutes of one core; without
+``--level`` both levels go to agents/results/roll_bound.json).
 """
 
 from __future__ import annotations

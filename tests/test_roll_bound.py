@@ -1,11 +1,12 @@
 """The earliest recovery the roll task's actuators allow (agents/roll_bound.py).
 
-References: the stored table (agents/results/roll_bound.json, written by
-``python -m agents.roll_bound``) is replayed from its own stored pulse responses and free
-response (first medium and hard episodes): the bisection must find the stored m*, the program
-must be infeasible one step earlier (m* is the earliest), and the history it returns must meet
-the actuator bounds and hold |φ| ≤ 1 deg from m* on the linear model (checked by an independent
-superposition, not by the program). The rate limit must bind (dropping it shortens T*).
+References: the stored tables (agents/results/roll_bound_<level>.json, written by
+``python -m agents.roll_bound --level <level>``) are replayed from their own stored pulse
+responses and free response (first medium and hard episodes): the bisection must find the
+stored m*, the program must be infeasible one step earlier (m* is the earliest), and the
+history it returns must meet the actuator bounds and hold |φ| ≤ 1 deg from m* on the linear
+model (checked by an independent superposition, not by the program). The rate limit must bind
+(dropping it shortens T*).
 """
 
 from __future__ import annotations
@@ -21,13 +22,12 @@ from agents import roll_bound as rb
 TOL = 1e-6  # of the 1 deg band and of δ_max: HiGHS's feasibility tolerance is 1e-7
 
 
-@pytest.fixture(scope="module")
-def stored():
-    return json.loads(rb.OUT.read_text())
-
-
 @pytest.mark.parametrize("level", rb.LEVELS)
-def test_recovery_bound_replays_the_stored_table(stored, level):
+def test_recovery_bound_replays_the_stored_table(level):
+    """The first episode of the level: the stored m* (exactly: the programs are deterministic),
+    the earliest (infeasible one step before), its history admissible and holding the band on
+    an independent superposition, and the rate limit binding (the stored T* without it)."""
+    stored = json.loads(rb.OUT.with_name(f"roll_bound_{level}.json").read_text())
     pulses = np.array(stored["pulses"])
     dmax, dstep = np.array(stored["limit_rad"]), np.array(stored["rate_step_rad"])
     d = stored["levels"][level]
