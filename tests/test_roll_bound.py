@@ -6,7 +6,8 @@ responses and free response (first medium and hard episodes): the bisection must
 stored m*, the program must be infeasible one step earlier (m* is the earliest), and the
 history it returns must meet the actuator bounds and hold |φ| ≤ 1 deg from m* on the linear
 model (checked by an independent superposition, not by the program). The rate limit must bind
-(dropping it shortens T*).
+(dropping it shortens T*). Mutation-checked: with the rate-limit rows dropped from the program
+the medium replay finds m* = 41 against the stored 42 and fails.
 """
 
 from __future__ import annotations
