@@ -150,6 +150,45 @@ def plot(data: dict) -> None:
     plt.close(fig)
 
 
+DOC = ROOT / "docs" / "agents.md"
+BEGIN, END = "<!-- range-study:begin -->", "<!-- range-study:end -->"
+
+
+def markdown_table(data: dict) -> str:
+    """The docs' table: per cell, the best reference's mean score and each algorithm's pooled
+    IQM [95 % CI] and success rate; then the aggregates over all cells."""
+    stats = data["statistics"]["algorithms"]
+    algos = list(stats)
+    head = "| level / aircraft | best reference (mean score, success) | " + " | ".join(
+        f"{a}: IQM score [95 % CI], success" for a in algos) + " |"
+    lines = [head, "|" + "---|" * (2 + len(algos))]
+    for key, cell in data["cells"].items():
+        ref = stats[algos[0]]["cells"][key]["best_reference"]
+        row = [key, f"{ref}: {np.mean(cell[ref]['scores']):.3f}, "
+                    f"{cell[ref]['summary']['success_rate']:.0%}"]  # fmt: skip
+        for a in algos:
+            c = stats[a]["cells"][key]
+            row.append(f"{c['iqm_score']:.3f} [{c['ci95'][0]:.3f}, {c['ci95'][1]:.3f}], "
+                       f"{c['success_rate']:.0%}")  # fmt: skip
+        lines.append("| " + " | ".join(row) + " |")
+    lines.append("")
+    lines.append("| algorithm | seeds | IQM score, all cells [95 % CI] | "
+                 "P(improvement over the best reference) |")  # fmt: skip
+    lines.append("|---|---|---|---|")
+    for a in algos:
+        s = stats[a]
+        lo, hi = s["ci95_all"]
+        lines.append(f"| {a} | {s['seeds']} | {s['iqm_score_all']:.3f} [{lo:.3f}, {hi:.3f}] | "
+                     f"{s['probability_of_improvement']:.2f} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def doc_block(text: str | None = None) -> str:
+    """The table block of docs/agents.md between the range-study markers."""
+    text = DOC.read_text() if text is None else text
+    return text.split(BEGIN, 1)[1].split(END, 1)[0].strip("\n")
+
+
 def main(argv: list[str] | None = None) -> None:
     args, prov = episodes_cli(__doc__, PER_AIRCRAFT, argv)
     cells = fly_cells(controllers(), args.episodes)
@@ -157,7 +196,12 @@ def main(argv: list[str] | None = None) -> None:
             "cells": cells, "statistics": algorithm_statistics(cells)}  # fmt: skip
     prov.write_json(OUT, data)
     plot(data)
-    print(f"wrote {OUT} and {FIGURE}")
+    text = DOC.read_text()
+    if BEGIN in text:  # the table between the markers, regenerated
+        head, rest = text.split(BEGIN, 1)
+        DOC.write_text(head + BEGIN + "\n" + markdown_table(data) + "\n" + END
+                       + rest.split(END, 1)[1])  # fmt: skip
+    print(f"wrote {OUT}, {FIGURE} and the table of {DOC.name}")
 
 
 if __name__ == "__main__":
