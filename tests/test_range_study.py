@@ -50,3 +50,11 @@ def test_the_pipeline_flies_every_cell_on_its_aircraft():
         np.testing.assert_allclose(c["zero"]["scores"], c["open loop"]["scores"])
         assert c["full"]["summary"]["mean_effort"] == pytest.approx(1.0)
         assert c["full"]["summary"]["mean_return"] != c["zero"]["summary"]["mean_return"]
+
+
+def test_the_docs_table_is_the_committed_results():
+    from agents.range_study import doc_block, markdown_table
+
+    if not OUT.exists():
+        pytest.skip("agents/results/range_study.json not produced yet")
+    assert doc_block() == markdown_table(json.loads(OUT.read_text()))
