@@ -8,11 +8,11 @@ bench_truth_step.py), in alternating blocks with every lever off (the code befor
 on:
 
 * the compiled real-valued structure <-> aero map (``AeroStructureMap``; off: the general path);
-* the modal Newton restarted from the previous coupling pass (``ModalIntegrator.newton_guess``);
 * the refined reuse of the UVLM's AIC factorization (``flexgym.aero.uvlm._REFINE_SWEEPS``);
-* with ``--wake-reuse`` only (opt-in, not exact: it moves the validation trajectories by up
-  to 1.7e-5 of their scale), the reuse of the older wake's induced velocity across coupling
-  passes (``CoupledSimulation.reuse_wake_velocity``);
+* with ``--wake-reuse`` only (the two opt-in levers, not exact: they move the validation
+  trajectories by up to 1.7e-5 of their scale), the reuse of the older wake's induced velocity
+  across coupling passes (``CoupledSimulation.reuse_wake_velocity``) and the modal Newton
+  restarted from the previous coupling pass (``CoupledSimulation.restart_modal_newton``);
 * the nonlinear beam's Newton matrix gathered into a cached CSC layout
   (``BeamModel.sparse_matrix``; off: converted from BSR) and factorized in its natural column
   order (``flexgym.structure.dynamic.NEWTON_COLUMN_ORDER``; off: COLAMD).
@@ -44,23 +44,20 @@ STRUCTURES = ("nonlinear", "modal")
 
 def switches(env, wake_reuse: bool = False):
     """(on, off): every default lever of issue 23 on / off in this env's simulation; with
-    ``wake_reuse`` "on" includes the opt-in reuse of the older wake's velocity."""
+    ``wake_reuse`` "on" includes the two opt-in ones (the reuse of the older wake's velocity,
+    the modal Newton restarted from the previous pass)."""
     import flexgym.aero.uvlm as uvlm_module
-    import flexgym.aeroelastic.coupled as coupled
     import flexgym.structure.dynamic as dynamic
     from flexgym.coupling.mapping import AeroStructureMap
 
     sim = env.unwrapped.sim
     amap, model = sim.aircraft.aero_map, sim.aircraft.model
-    guess, sweeps = coupled._newton_guess, uvlm_module._REFINE_SWEEPS
+    sweeps = uvlm_module._REFINE_SWEEPS
     order = dynamic.NEWTON_COLUMN_ORDER
-
-    def newmark_only(integ):  # the nonlinear beam restarted Newton before issue 23 already
-        return integ.state if isinstance(integ, coupled.NewmarkIntegrator) else None
 
     def set_levers(on: bool) -> None:
         amap._is_real = AeroStructureMap._is_real if on else (lambda state: False)
-        coupled._newton_guess = guess if on else newmark_only
+        sim.restart_modal_newton = on and wake_reuse
         uvlm_module._REFINE_SWEEPS = sweeps if on else 0
         sim.reuse_wake_velocity = on and wake_reuse
         # an empty layout cache is rebuilt on the next call; None entries mean "convert"

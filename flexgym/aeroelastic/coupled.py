@@ -66,11 +66,14 @@ def _unflat(x: np.ndarray, like: list[np.ndarray]) -> list[np.ndarray]:
     return [p.reshape(a.shape) for p, a in zip(np.split(x, splits), like)]
 
 
-def _newton_guess(integrator) -> object | None:
+def _newton_guess(integrator, modal_restart: bool = False) -> object | None:
     """What the structure integrator's ``step(guess=...)`` restarts Newton from (its solution
-    of the pass just done), or None when it cannot restart."""
+    of the pass just done), or None when it cannot restart; the modal integrator only with
+    ``modal_restart`` (CoupledSimulation.restart_modal_newton)."""
     if isinstance(integrator, NewmarkIntegrator):
         return integrator.state
+    if not modal_restart:
+        return None
     guess = getattr(integrator, "newton_guess", None)
     return guess() if guess is not None else None
 
@@ -166,6 +169,11 @@ class CoupledSimulation:
     #: between passes): it moves the committed validation trajectories by up to 1.7e-5 of their
     #: scale (tests/test_replay.py holds them to 1e-5) for about 1.1-1.2x in speed
     reuse_wake_velocity: bool = False
+    #: the modal structure's Newton restarted from the previous coupling pass's solution:
+    #: opt-in, since it converges to another iterate within the Newton tolerance, which moved
+    #: the committed modal validation trajectories' tip accelerations by 1.2e-5 of their scale
+    #: (the replay tests hold them to 1e-5); about 12 % fewer structure iterations per pass
+    restart_modal_newton: bool = False
     gravity: float = GRAVITY
     controls: dict = field(default_factory=dict)
     thrust: float | None = None
@@ -324,7 +332,7 @@ class CoupledSimulation:
                 self._forces_g = guess
                 integ.step()
             st = integ.state
-            warm = _newton_guess(integ)
+            warm = _newton_guess(integ, self.restart_modal_newton)
             uv.restore(snap)
             _, x_g, v_g = self._lattice_g(st)
             res = uv.step(x_g, self.u_ext, velocities=v_g, reuse_wake=self.reuse_wake_velocity)
