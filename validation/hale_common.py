@@ -89,3 +89,13 @@ def roll_start(
 def tip_over_span(value: np.ndarray) -> np.ndarray:
     """Tip deflection as a fraction of the semi-span B."""
     return np.asarray(value) / SEMI_SPAN
+
+
+def eigenvalue_text(m: dict | None, re_digits: int, im_digits: int, real_digits: int) -> str:
+    """A stored mode's eigenvalue (``{"re", "im"}``) as the docs' tables write it: "—" when
+    the mode was not found, a real root with ``real_digits`` decimals."""
+    if m is None:
+        return "—"
+    if m["im"] == 0.0:
+        return f"{m['re']:+.{real_digits}f}"
+    return f"{m['re']:+.{re_digits}f} ± {m['im']:.{im_digits}f}i"

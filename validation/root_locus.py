@@ -25,6 +25,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from hale_common import eigenvalue_text  # noqa: E402  (this checkout first on the path)
 
 from flexgym import provenance  # noqa: E402
 from flexgym.scenarios.hale import hale_stability  # noqa: E402
@@ -104,11 +105,7 @@ def _locus(ax, cases: list[dict], key: str, names, cmap="viridis", label_fmt="{:
 
 
 def _lam(m: dict | None, digits: int = 3) -> str:
-    if m is None:
-        return "—"
-    if m["im"] == 0.0:
-        return f"{m['re']:+.{digits + 1}f}"
-    return f"{m['re']:+.{digits}f} ± {m['im']:.3f}i"
+    return eigenvalue_text(m, digits, 3, digits + 1)
 
 
 def tables(summary: dict) -> str:

@@ -22,6 +22,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+from hale_common import eigenvalue_text  # this checkout first on the path
 
 from flexgym import provenance
 from flexgym.aircraft import hale as hale_aircraft
@@ -80,11 +81,7 @@ def change(a: dict, b: dict) -> dict:
 
 
 def _lam(m: dict | None) -> str:
-    if m is None:
-        return "—"
-    if m["im"] == 0.0:
-        return f"{m['re']:+.4f}"
-    return f"{m['re']:+.4f} ± {m['im']:.4f}i"
+    return eigenvalue_text(m, 4, 4, 4)
 
 
 def tables(summary: dict) -> str:
