@@ -9,6 +9,8 @@ the episode departed or ended banked).
 
 from __future__ import annotations
 
+import copy
+
 import gymnasium as gym
 import numpy as np
 
@@ -29,11 +31,12 @@ def fly_batch(env_id: str, policy, episodes: int, first_seed: int = EVAL_SEED,
     last_unlevel = np.zeros(episodes)  # time of the last step with |φ| >= 1 deg
     level_at_end = np.zeros(episodes, bool)
     zero = np.zeros(venv.action_space.shape, np.float32)
+    rows = per_episode(policy, episodes)
     while not done.all():
         if policy is None:
             actions = zero
         else:
-            actions = np.stack([policy(o) for o in obs]).astype(np.float32)
+            actions = np.stack([row(o) for row, o in zip(rows, obs)]).astype(np.float32)
         clipped = np.clip(actions, -1.0, 1.0)
         obs, r, term, trunc, info = venv.step(actions)
         live = ~done
@@ -52,6 +55,21 @@ def fly_batch(env_id: str, policy, episodes: int, first_seed: int = EVAL_SEED,
     return {"return": returns, "success": success, "termination": termination,
             "effort": effort / np.maximum(steps, 1), "steps": steps,
             "time_to_recover": np.where(recovered, last_unlevel, np.nan)}  # fmt: skip
+
+
+def per_episode(policy, episodes: int) -> list:
+    """One controller per sub-env: a controller with memory (``fresh()``, or a ``reset()`` to
+    call before each episode) gets an independent copy per episode; a plain callable is shared."""
+    if policy is None:
+        return [None] * episodes
+    if hasattr(policy, "fresh"):
+        return [policy.fresh() for _ in range(episodes)]
+    if hasattr(policy, "reset"):
+        rows = [copy.deepcopy(policy) for _ in range(episodes)]
+        for row in rows:
+            row.reset()
+        return rows
+    return [policy] * episodes
 
 
 def summary(runs: dict[str, np.ndarray]) -> dict[str, float]:

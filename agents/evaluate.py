@@ -21,9 +21,11 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from flexgym.envs.gust_load_alleviation import GustLoadAlleviationEnv
+from flexgym.envs.roll_recovery import RollRecoveryEnv
 
 import flexgym  # noqa: F401  (registers the ids)
-from agents.classical import GLA_ID, ROLL_ID
+from agents.classical import GLA_ID
 from agents.fidelities import fidelity_kwargs
 from agents.policies import STUDY_KWARGS, RLPolicy, classical_policy, open_loop, rl_runs
 from agents.study import (
@@ -53,11 +55,14 @@ def run_episode(env: gym.Env, policy, seed: int, record: bool = False) -> dict:
     altitude change (m), pitch change (deg) and tip deflection (m, |z| of either tip in the body
     frame) over the episode, and the task metrics; ``record`` keeps φ(t) (and, GLA, the mean
     root-moment increment of both wings)."""
+    if hasattr(policy, "reset"):  # a controller with memory starts the episode empty
+        policy.reset()
     obs, info = env.reset(seed=seed)
     phi0, theta0 = info["roll_deg"], info["pitch_deg"]
     total, effort, rate, steps, done = 0.0, 0.0, 0.0, 0, False
     times, rolls = [0.0], [phi0]
-    gla = env.unwrapped.spec.id != ROLL_ID
+    gla = isinstance(env.unwrapped, GustLoadAlleviationEnv)  # any version, turbulence too
+    roll = isinstance(env.unwrapped, RollRecoveryEnv)
     trim_moment = env.unwrapped.trim_outputs.root_bending if gla else None
     moments = [0.0]  # GLA: the mean root-moment increment of both wings (N m)
     excursion = dict.fromkeys(EXCURSIONS, 0.0)
@@ -93,9 +98,9 @@ def run_episode(env: gym.Env, policy, seed: int, record: bool = False) -> dict:
         "control_rate": rate / max(1, steps - 1),
         **excursion,
     }
-    if not gla:
+    if roll:
         out.update(roll_metrics(np.array(times), np.array(rolls), info["termination"]))
-    else:
+    elif gla:
         for key in (
             "peak_root_bending_increment",
             "open_loop_peak_root_bending_increment",

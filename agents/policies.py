@@ -3,6 +3,7 @@ policies (SB3 model + frozen VecNormalize statistics)."""
 
 from __future__ import annotations
 
+import copy
 import json
 import pickle
 from collections.abc import Callable
@@ -71,7 +72,10 @@ def classical_policy(
 
 class RLPolicy:
     """A shipped SB3 policy: observations normalized with the training run's frozen statistics,
-    deterministic actions."""
+    deterministic actions. A run trained with ``frame_stack`` k has memory: it sees its last k
+    normalized observations, zeros before the episode's first, as SB3's VecFrameStack stacks
+    them; ``reset()`` starts an episode and ``fresh()`` gives an independent copy (one per
+    episode flown side by side) sharing the network."""
 
     def __init__(self, run_dir: str | Path, checkpoint: str = "best") -> None:
         """``checkpoint``: "best" (the validation-selected one, ``run_dir/best``, where the run
@@ -95,11 +99,29 @@ class RLPolicy:
             with open(stats, "rb") as f:
                 self.normalizer = pickle.load(f)  # VecNormalize without its venv
             self.normalizer.training = False
+        #: how many observations the policy sees (1: none but the current one)
+        self.frame_stack = int(self.config["hyperparams"].get("frame_stack", 1))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode's observations (call before each episode)."""
+        self._stack: np.ndarray | None = None
+
+    def fresh(self) -> RLPolicy:
+        """A copy with its own (empty) memory and the same network and statistics."""
+        twin = copy.copy(self)
+        twin.reset()
+        return twin
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         x = np.asarray(obs, dtype=np.float32)
         if self.normalizer is not None:
             x = self.normalizer.normalize_obs(x).astype(np.float32)
+        if self.frame_stack > 1:
+            if self._stack is None:
+                self._stack = np.zeros(x.size * self.frame_stack, np.float32)
+            self._stack = np.concatenate([self._stack[x.size:], x])  # newest last
+            x = self._stack
         return self.model.predict(x, deterministic=True)[0]
 
 

@@ -5,8 +5,10 @@
 
 The yml entry (``agents/hyperparams/<algo>.yml``, key = env id) is read as RL Zoo reads it:
 ``n_envs``, ``n_timesteps``, ``policy``, ``normalize`` (bool or a dict string for VecNormalize),
-``env_wrapper`` (a dotted class path or a list of them), ``env_kwargs`` and ``policy_kwargs``
-(dict strings) and the rest passed to the algorithm; ``lin_<x>`` values become linear
+``env_wrapper`` (a dotted class path or a list of them), ``frame_stack`` (the last k
+observations, stacked by VecFrameStack over the normalized ones, as RL Zoo does: a policy with
+memory), ``env_kwargs`` and ``policy_kwargs`` (dict strings) and the rest passed to the
+algorithm; ``lin_<x>`` values become linear
 schedules. Every env is wrapped in a Monitor recording the task metrics (``INFO_KEYWORDS``); a
 ValidationCallback scores the deterministic policy on fixed validation episodes during training
 and keeps the best checkpoint in ``best/``. Written to ``--out``: ``model.zip``,
@@ -135,7 +137,11 @@ def parse_hyperparams(raw: dict[str, Any]) -> dict[str, Any]:
         # RL Zoo's env_kwargs (a dict, or a dict literal as a string); the command line's
         # --env-kwargs go over them
         "env_kwargs": _literal(hp.pop("env_kwargs", {})),
+        # RL Zoo's frame_stack: the policy sees the last k (normalized) observations
+        "frame_stack": int(hp.pop("frame_stack", 1)),
     }
+    if out["frame_stack"] < 1:
+        raise ValueError(f"frame_stack must be a positive integer, got {out['frame_stack']}")
     normalize = hp.pop("normalize", False)
     if isinstance(normalize, str):
         normalize = eval(normalize, {})  # RL Zoo's convention: a dict literal as a string
@@ -192,11 +198,18 @@ def make_vec(
     training: bool = True,
     native: bool = False,
     vec_monitor: bool = False,
+    frame_stack: int = 1,
 ):
     """DummyVecEnv of ``n_envs`` seeded envs (one process: the machine's cores are shared), or
     with ``native`` the task's batched vector env through BatchedVecEnv and a VecMonitor,
-    wrapped in VecNormalize when ``normalize`` asks for it."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+    wrapped in VecNormalize when ``normalize`` asks for it and then in VecFrameStack when
+    ``frame_stack`` > 1 (RL Zoo's order: the statistics are those of one observation)."""
+    from stable_baselines3.common.vec_env import (
+        DummyVecEnv,
+        VecFrameStack,
+        VecMonitor,
+        VecNormalize,
+    )
 
     if native:
         import gymnasium as gym
@@ -223,6 +236,8 @@ def make_vec(
         if not training:
             kwargs = {**kwargs, "norm_reward": False}
         venv = VecNormalize(venv, training=training, **kwargs)
+    if frame_stack > 1:
+        venv = VecFrameStack(venv, frame_stack)
     return venv
 
 
@@ -260,12 +275,13 @@ def train(
     steps = int(n_timesteps) if n_timesteps is not None else hp["n_timesteps"]
     kwargs = {**fidelity_kwargs(fidelity), **hp["env_kwargs"], **(env_kwargs or {})}
     venv = make_vec(env_id, hp["n_envs"], seed, kwargs, hp["env_wrapper"], out, hp["normalize"],
-                    native=hp["native_vec_env"])  # fmt: skip
+                    native=hp["native_vec_env"], frame_stack=hp["frame_stack"])  # fmt: skip
     # the validation episodes: the same seeds at every evaluation (one sub-env per episode
     # through the native env, so episode k always has seed VALIDATION_SEED + k)
     eval_env = make_vec(
         env_id, eval_episodes if hp["native_vec_env"] else 1, VALIDATION_SEED, kwargs,
         hp["env_wrapper"], None, hp["normalize"], training=False, native=hp["native_vec_env"],
+        frame_stack=hp["frame_stack"],
     )
     freq = max(1, steps // (n_evaluations * hp["n_envs"]))
     callback = ValidationCallback(
@@ -294,8 +310,8 @@ def train(
     model.learn(total_timesteps=steps, callback=callback)
     wall = time.perf_counter() - start
     model.save(out / "model.zip")
-    if hp["normalize"]:
-        venv.save(str(out / "vecnormalize.pkl"))
+    if hp["normalize"]:  # the VecNormalize under any VecFrameStack
+        model.get_vec_normalize_env().save(str(out / "vecnormalize.pkl"))
     config = {
         "algo": algo,
         "env_id": env_id,

@@ -400,3 +400,67 @@ def test_the_batched_vec_env_is_what_sb3_sees_from_single_envs(tmp_path):
                 ends["truncated" if a2["TimeLimit.truncated"] else "terminated"] += 1
             assert a1["termination"] == a2["termination"]
     assert ends["terminated"] > 0 and ends["truncated"] > 0, ends
+
+
+def test_a_frame_stacked_policy_flies_as_it_was_validated(tmp_path):
+    """frame_stack (RL Zoo's key): VecFrameStack over the normalized observations in training
+    and validation. RLPolicy rebuilds the same stack (zeros before an episode's first
+    observation, newest last) from raw observations, one memory per episode flown side by side
+    (batch_eval.per_episode): its actions equal the SB3 model's on SB3's own wrapper chain step
+    for step, through an episode's end and the auto-reset; and run_episode resets the memory,
+    so flying an episode twice gives the same return."""
+    from stable_baselines3.common.vec_env import unwrap_vec_normalize
+
+    from agents.batch_eval import per_episode
+    from agents.train import make_vec
+
+    conf = tmp_path / "ppo.yml"
+    conf.write_text("""
+flexgym/RollRecovery-v1:
+  native_vec_env: true
+  frame_stack: 3
+  n_envs: 4
+  n_timesteps: 256
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 32
+  batch_size: 64
+  n_epochs: 2
+  policy_kwargs: "dict(net_arch=[16, 16], log_std_init=-1.0)"
+""")
+    out = tmp_path / "run"
+    kwargs = {"max_episode_steps": 12, "n_elements_semispan": 4, "difficulty": "easy"}
+    cfg = train("ppo", "flexgym/RollRecovery-v1", out, seed=5, fidelity="modal-linear",
+                hyperparams_file=conf, n_evaluations=1, eval_episodes=3,
+                env_kwargs=kwargs)  # fmt: skip
+    policy = RLPolicy(out)
+    assert policy.frame_stack == 3 and policy.checkpoint == "best"
+    assert policy.model.observation_space.shape == (3 * 13,)
+
+    venv = make_vec("flexgym/RollRecovery-v1", 3, 10_000, cfg["env_kwargs"], [], None,
+                    {"norm_obs": True}, training=False, native=True, frame_stack=3)  # fmt: skip
+    norm = unwrap_vec_normalize(venv)
+    norm.obs_rms = policy.normalizer.obs_rms
+    stacked = venv.reset()
+    rows = per_episode(policy, 3)
+    ended = 0
+    for _ in range(20):  # past the 12-step episodes' ends
+        raw = norm.get_original_obs()
+        ours = np.stack([row(o) for row, o in zip(rows, raw)])
+        theirs = policy.model.predict(stacked, deterministic=True)[0]  # float32, batched
+        np.testing.assert_allclose(ours, theirs, rtol=1e-5, atol=1e-8)
+        stacked, _, dones, _ = venv.step(ours)
+        for row, done in zip(rows, dones):
+            if done:
+                row.reset()
+        ended += int(dones.sum())
+    assert ended == 3
+    venv.close()
+
+    env = gym.make("flexgym/RollRecovery-v1", **cfg["env_kwargs"])
+    first, again = (run_episode(env, policy, 10_001) for _ in range(2))
+    assert first["return"] > 0 and first["return"] == again["return"]
+    obs, _ = env.reset(seed=10_001)  # without a reset the memory holds the last episode
+    remembered = policy(obs)
+    policy.reset()
+    assert not np.array_equal(remembered, policy(obs))
