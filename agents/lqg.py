@@ -34,7 +34,10 @@ env's observations. The controller models the env's actuators (clip to [-1, 1], 
 that the filter is fed the deflection actually flown.
 
 Run ``python -m agents.lqg`` to identify the model and write it to
-agents/results/gust_model.json (the committed data every design starts from).
+agents/results/gust_model.json (the committed data every design starts from);
+``--v1-settings`` identifies it at the env's own settings (Δt = 0.025 s, two simulation steps
+per action) into agents/results/gust_model_v1.json, the model of the references that set the
+task's normalized score (agents/reference_scores.py).
 """
 
 from __future__ import annotations
@@ -55,6 +58,10 @@ GUST_V1 = "flexgym/GustLoadAlleviation-v1"
 #: the study's settings (as agents.policies.STUDY_KWARGS for the gust task): 20 Hz, Δt = 0.05 s
 STUDY = {"dt": 0.05, "action_repeat": 1}
 MODEL_FILE = Path(__file__).resolve().parent / "results" / "gust_model.json"
+#: the env's own v1 settings (Δt = 0.025 s, two simulation steps per action: the agent step is
+#: the study's 0.05 s) and the model identified at them (the references of the task's score)
+V1_SETTINGS: dict = {"dt": 0.025, "action_repeat": 2}
+V1_MODEL_FILE = MODEL_FILE.with_name("gust_model_v1.json")
 #: the observation channels the model predicts (n_z, q, φ, θ, α, ΔM_R, ΔM_L, a_R, a_L, ΔV) and
 #: one more output: the altitude change over 2 m (the reward's scale)
 OBS = tuple(range(10))
@@ -92,11 +99,17 @@ class SampledGust(GustField):
         return out
 
 
-def make_env(fidelity: str = "modal-reduced", **kwargs) -> gym.Env:
-    """The v1 gust env at the study's settings and a named fidelity (6 s, 120 steps)."""
-    kw = {**STUDY, **fidelity_kwargs(fidelity), **kwargs}
-    steps = int(round(6.0 / kw["dt"]))
+def make_env(fidelity: str = "modal-reduced", settings: dict | None = None, **kwargs) -> gym.Env:
+    """The v1 gust env at a named fidelity and ``settings`` (Δt and action_repeat; default the
+    study's), 6 s long (120 agent steps of 0.05 s)."""
+    kw = {**(STUDY if settings is None else settings), **fidelity_kwargs(fidelity), **kwargs}
+    steps = int(round(6.0 / (kw["dt"] * kw.get("action_repeat", 1))))
     return gym.make(GUST_V1, max_episode_steps=steps, **kw)
+
+
+def agent_step(u) -> float:
+    """The time between two actions (s): Δt times the env's action_repeat."""
+    return float(u.dt) * int(u.action_repeat)
 
 
 def _record(env, deflections: np.ndarray, gust=None) -> np.ndarray:
@@ -127,7 +140,7 @@ def markov_parameters(env, steps: int = 120) -> tuple[np.ndarray, float]:
     the node spacing Δx = V Δt (m)."""
     u = env.unwrapped
     limit = np.array([a.limit for a in u.actuators])
-    dx = float(u.trim_outputs.airspeed) * u.dt
+    dx = float(u.trim_outputs.airspeed) * agent_step(u)
     calm = _record(env, np.zeros((steps, 2)))
     out = np.zeros((steps + 1, calm.shape[1], 3))
     for i, lim in enumerate((limit[0], limit[2])):
@@ -196,11 +209,14 @@ def _fly_outputs(env, actions: np.ndarray, gust: tuple[float, float]) -> np.ndar
 def validate(env, model: dict, gusts=((20.0, 1.0), (80.0, -2.0)), seed: int = 0) -> dict:
     """The identified model against the env (the flight it linearizes) on flights it was not
     built from: 1-cos gusts open loop, and random rate-limited deflections (a new target every
-    5 steps within half the range) in the first gust. Returns per flight the largest
+    5 steps within half the range, moving at most one simulation step's rate limit per agent
+    step) in the first gust. Returns per flight the largest
     |model − env| root moment over the env's largest |ΔM|."""
     u = env.unwrapped
-    steps = int(round(u.time_limit / u.dt))
+    steps = int(round(u.time_limit / agent_step(u)))
     calm = _record(env, np.zeros((steps, 2)))
+    # commands within what the surfaces follow in one simulation step, so that the deflection
+    # flown is the command held over the agent step (the model's input) at any action_repeat
     rate = np.array([a.rate * u.dt / a.limit for a in u.actuators])[[0, 2]]
     target = np.random.default_rng(seed).uniform(-0.5, 0.5, (steps // 5 + 1, 2))
     act = np.zeros((steps, 2))
@@ -218,15 +234,18 @@ def validate(env, model: dict, gusts=((20.0, 1.0), (80.0, -2.0)), seed: int = 0)
     return errors
 
 
-def identify(fidelity: str = "modal-reduced", order: int = 40) -> dict:
-    """The identified model (module docstring) as a JSON-able dict."""
-    env = make_env(fidelity)
+def identify(fidelity: str = "modal-reduced", order: int = 40,
+             settings: dict | None = None) -> dict:  # fmt: skip
+    """The identified model (module docstring) as a JSON-able dict, at ``settings`` (Δt and
+    action_repeat; default the study's). Its "dt" is the agent step, the model's sample time."""
+    env = make_env(fidelity, settings)
     u = env.unwrapped
-    steps = int(round(u.time_limit / u.dt))
+    steps = int(round(u.time_limit / agent_step(u)))
     markov, dx = markov_parameters(env, steps)
     a, b, c, s = era(markov, order)
     model = {"A": a.tolist(), "B": b.tolist(), "C": c.tolist(), "dx": dx,
-             "fidelity": fidelity, "dt": u.dt, "order": order, "ref_ahead": REF_AHEAD,
+             "fidelity": fidelity, "dt": agent_step(u), "simulation_dt": u.dt,
+             "action_repeat": u.action_repeat, "order": order, "ref_ahead": REF_AHEAD,
              "inputs": ["flaps (action units)", "elevator (action units)",
                         f"gust w (m/s up, {REF_AHEAD:g} m ahead)"],
              "outputs": [f"obs[{i}]" for i in OBS] + ["altitude change / 2 m"],
@@ -369,14 +388,18 @@ def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fidelity", default="modal-reduced")
     ap.add_argument("--order", type=int, default=40)
+    ap.add_argument("--v1-settings", action="store_true",
+                    help=f"identify at the env's own settings {V1_SETTINGS} (written to "
+                         f"{V1_MODEL_FILE.name}) instead of the study's {STUDY}")  # fmt: skip
     provenance.add_dirty_option(ap)
     args = ap.parse_args(argv)
     prov = provenance.start(Path(__file__).resolve().parents[1], args.allow_dirty)
-    model = identify(args.fidelity, args.order)
+    settings, path = (V1_SETTINGS, V1_MODEL_FILE) if args.v1_settings else (STUDY, MODEL_FILE)
+    model = identify(args.fidelity, args.order, settings)
     print(f"ERA order {args.order}; largest |eig| {model['open_loop_eigenvalue_max_abs']:.5f}; "
           f"validation (largest root-moment error / peak): {model['validation']}")  # fmt: skip
-    prov.write_json(MODEL_FILE, model)
-    print(f"wrote {MODEL_FILE}")
+    prov.write_json(path, model)
+    print(f"wrote {path}")
     return model
 
 

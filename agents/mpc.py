@@ -30,7 +30,8 @@ class MPCSolverError(RuntimeError):
 
 
 class GustMPC:
-    """Callable obs -> action (3,) with ``reset()``; ``solve_ms``: the QP times of the episode."""
+    """Callable obs -> action (3,) with ``reset()`` and ``fresh()``; ``solve_ms``: the QP times
+    of the episode."""
 
     def __init__(self, model: dict, horizon: int = 20, r: float = 1.0, gust_scale: float = 10.0,
                  preview: bool = False, moment_weight: float = 100.0,
@@ -38,6 +39,8 @@ class GustMPC:
         import control
         import osqp
 
+        self._design = dict(model=model, horizon=horizon, r=r, gust_scale=gust_scale,
+                            preview=preview, moment_weight=moment_weight, **filter_kw)
         if horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {horizon!r}")
         self.filter: GustLQG = design_lqg(model, r=r, gust_scale=gust_scale, preview=preview,
@@ -83,6 +86,11 @@ class GustMPC:
     def reset(self) -> None:
         self.filter.reset()
         self.solve_ms: list[float] = []
+
+    def fresh(self) -> GustMPC:
+        """An independent copy (its own filter state and OSQP workspace, which cannot be
+        deep-copied): one per episode flown side by side."""
+        return GustMPC(**self._design)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         import time

@@ -46,6 +46,28 @@ V1_CLASSICAL: dict[str, dict[str, Callable[[], LinearFeedback]]] = {
 }
 
 
+def gust_references(model_file: Path | None = None) -> dict[str, Callable]:
+    """The gust task's model-based references without preview (the task's default observations):
+    the LQG, the robust LQG (its Kalman filter assumes more sensor noise) and the MPC of
+    agents/gust_study.py at the weights chosen there on the training seeds
+    (agents/results/gust_study.json), each designed on the model identified at the env's own
+    settings (agents/results/gust_model_v1.json: Δt = 0.025 s, two simulation steps per
+    action). name -> controller with ``reset()``."""
+    from agents import lqg
+    from agents.mpc import GustMPC
+    from agents.study import RESULTS
+
+    model = lqg.load_model(model_file or lqg.V1_MODEL_FILE)
+    study = json.loads((RESULTS / "gust_study.json").read_text())
+    def chosen(part: dict) -> dict:  # the chosen weights without the preview flag
+        return {k: v for k, v in part["chosen"].items() if k != "preview"}
+
+    mpc = study["mpc"]["no_preview"]
+    return {"lqg": lqg.design_lqg(model, **chosen(study["lqg"]["no_preview"])),
+            "lqg-robust": lqg.design_lqg(model, **chosen(study["robust"])),
+            "mpc": GustMPC(model, horizon=mpc["horizon"], **chosen(mpc))}
+
+
 def open_loop(action_dim: int = 3) -> Policy:
     """Controls held at trim (zero action)."""
     return lambda obs: np.zeros(action_dim, dtype=np.float32)

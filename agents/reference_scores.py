@@ -1,7 +1,9 @@
 """The reference returns behind the v1 tasks' normalized scores (flexgym.envs.scores).
 
 For every v1 task and level this flies the open loop and each reference controller of agents/
-(the classical designs of :data:`agents.policies.CLASSICAL` and ``V1_CLASSICAL``) on the
+(the classical designs of :data:`agents.policies.CLASSICAL` and ``V1_CLASSICAL``; for the roll
+task the LQR family r = 2, 4, 8 of agents/pareto.py as well; for the two gust tasks the LQG,
+robust LQG and MPC without preview of :func:`agents.policies.gust_references`) on the
 evaluation seeds
 (``EVAL_SEED + i``, disjoint from every design's and every RL run's seeds) at the fast fidelity
 (the v1 default, modal-reduced) through the native vector env, one episode per sub-env, and
@@ -18,7 +20,8 @@ from flexgym.envs.scores import REFERENCE_FILE
 
 from agents.batch_eval import episodes_cli, fly_batch, summary
 from agents.classical import BANK_ID, GLA_ID, ROLL_ID
-from agents.policies import CLASSICAL, V1_CLASSICAL, classical_policy
+from agents.pareto import lqr_family
+from agents.policies import CLASSICAL, V1_CLASSICAL, classical_policy, gust_references
 from agents.study import EVAL_SEED
 
 #: v1 id -> (the task whose classical designs it uses, their names)
@@ -27,6 +30,12 @@ REFERENCES = {
     LATEST["GustLoadAlleviation"]: (GLA_ID, list(CLASSICAL[GLA_ID])),
     LATEST["GustLoadAlleviation-Turbulence"]: (GLA_ID, list(CLASSICAL[GLA_ID])),
     LATEST["BankTracking"]: (BANK_ID, list(CLASSICAL[BANK_ID])),
+}
+#: v1 id -> a builder of its further (model-based) references: name -> controller
+MODEL_BASED = {
+    LATEST["RollRecovery"]: lambda: lqr_family((2.0, 4.0, 8.0)),
+    LATEST["GustLoadAlleviation"]: gust_references,
+    LATEST["GustLoadAlleviation-Turbulence"]: gust_references,
 }
 LEVELS = ("easy", "medium", "hard")
 EPISODES = 30
@@ -37,6 +46,7 @@ def main(argv: list[str] | None = None) -> None:
     tasks: dict = {}
     for env_id, (design_task, names) in REFERENCES.items():
         laws = {name: classical_policy(design_task, name) for name in names}
+        laws.update(MODEL_BASED.get(env_id, dict)())
         tasks[env_id] = {}
         for level in LEVELS:
             row = {"open_loop_run": summary(fly_batch(env_id, None, args.episodes,

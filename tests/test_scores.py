@@ -2,8 +2,9 @@
 
 Verification: the score is (R − R_open)/(R_best − R_open) of the shipped table, 0 at the open
 loop and 1 at the best reference; the table covers every v1 id and level, names its best
-reference truly, and one row replays (the open loop of RollRecovery-v1, medium, re-flown on the
-same evaluation seeds: tolerance 1e-9 relative).
+reference truly, and two rows replay (the open loop of RollRecovery-v1, medium, and the best
+model-based gust reference at medium, re-flown on the same evaluation seeds: tolerance 1e-9
+relative).
 """
 
 from __future__ import annotations
@@ -50,3 +51,20 @@ def test_the_open_loop_row_replays():
     again = summary(fly_batch(env_id, None, TABLE["episodes"], difficulty="medium"))
     assert again["mean_return"] == pytest.approx(stored["mean_return"], rel=1e-9)
     assert again["success_rate"] == stored["success_rate"]
+
+
+def test_the_gust_references_are_the_model_based_designs_and_replay():
+    """The gust task's 1 comes from the strongest references: the table holds the LQG, robust
+    LQG and MPC of agents.policies.gust_references beside the static laws, and the medium
+    level's best one, rebuilt from the committed data (gust_model_v1.json, gust_study.json)
+    and re-flown on the same seeds, replays its mean return (tolerance 1e-9 relative)."""
+    from agents.policies import gust_references
+
+    env_id = LATEST["GustLoadAlleviation"]
+    for level in LEVELS:
+        assert {"lqg", "lqg-robust", "mpc"} <= set(TABLE["tasks"][env_id][level]["references"])
+    row = TABLE["tasks"][env_id]["medium"]
+    laws = gust_references()
+    name = max((n for n in row["references"] if n in laws), key=row["references"].get)
+    again = summary(fly_batch(env_id, laws[name], TABLE["episodes"], difficulty="medium"))
+    assert again["mean_return"] == pytest.approx(row["references"][name], rel=1e-9)
