@@ -105,10 +105,17 @@ tasks' success needs `open_loop_reference=True`, which these runs do not fly: â€
 
 {scores}
 
-These references are the laws that exist today, each designed on training seeds: the roll LQR
-and a three-gain roll law, the one-gain root-moment and the tuned six-gain gust laws, the tuned
-five-gain bank-tracking laws (one per level). Stronger references (LQG, MPC with preview,
-bounds) will move the 1.
+These references are each designed on training seeds or on a model, never on these episodes:
+the roll LQR, its family with R = rÂ·I for r = 2, 4, 8 (agents/pareto.py) and a three-gain roll
+law; the one-gain root-moment and the tuned six-gain gust laws, and the LQG, the robust LQG (its
+Kalman filter assumes 0.3 observation units of sensor noise) and the MPC of agents/gust_study.py
+without preview (the default observations), at the weights chosen there on training seeds and
+designed on a model identified at the env's own settings (`agents/results/gust_model_v1.json`);
+the tuned five-gain bank-tracking laws (one per level). In turbulence the gust designs were not
+retuned (they are weighted for discrete gusts): the LQG, the robust LQG and the MPC score below
+the open loop at easy and medium, why not yet investigated, and the robust LQG is the best only
+at hard. The preview designs and the bounds (docs/agents.md) do better on the linear model but
+are not in the table: the default observations have no preview, and a bound is not a controller.
 
 {remark}
 
