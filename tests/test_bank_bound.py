@@ -63,3 +63,34 @@ def test_a_binding_rate_limit_is_respected_and_the_dual_bounds_the_primal():
     assert np.abs(hist).max() == pytest.approx(dmax.max(), rel=1e-6)  # the full range is used
     assert report["dual_objective"] <= report["objective"] * (1 + 1e-9)
     assert report["dual_objective"] == pytest.approx(report["objective"], rel=1e-6)
+
+
+@pytest.mark.skipif(not bank_bound.OUT.exists(), reason="bank_bound.json not generated")
+def test_the_committed_bound_replays():
+    data = json.loads(bank_bound.OUT.read_text())
+    level = data["levels"]["medium"]
+    row = level["episodes"][0]
+    assert level["replay"]["seed"] == row["seed"]
+    phi0, pulses = np.array(data["free"]), np.array(data["pulses"])
+    dmax, dstep = np.array(data["limit_rad"]), np.array(data["rate_step_rad"])
+    steps = data["steps"]
+    venv = bank_bound._venv(1, "medium")
+    venv.reset(seed=[row["seed"]])
+    command = bank_bound.commanded(venv, steps, data["dt"])
+    hist, report = bank_bound.least_tracking_error(phi0, command[0], pulses[:2], dmax[:2],
+                                                   dstep[:2])  # fmt: skip
+    assert report["dual_objective"] == pytest.approx(row["solver"]["dual_objective"], rel=1e-6)
+    stored = np.zeros((1, steps, 3))
+    stored[0, :, :2] = level["replay"]["history"]
+    np.testing.assert_allclose(hist, stored[0, :, :2], rtol=0, atol=1e-5 * dmax.max())
+    flown = bank_bound.fly(venv, stored, [row["seed"]])
+    venv.close()
+    rms = bank_bound.tracking_rms_deg(flown["phi"][0], command[0])
+    assert rms == pytest.approx(row["flown_rms_deg"], rel=1e-9)
+    summary = level["summary"]
+    assert summary["mean_bound_rms_deg"] == pytest.approx(
+        np.mean([r["bound_rms_deg"] for r in level["episodes"]]))
+    for r in level["episodes"]:  # the bound lies below every shipped law's whole-episode error
+        for name, v in r["references_rms_deg"].items():
+            if r["references_termination"][name] is None:
+                assert r["bound_rms_deg"] <= v, (r["seed"], name)
