@@ -161,8 +161,11 @@ def _solve(c, a, b, bounds):
     """HiGHS's interior-point method, then its dual simplex if that fails: the simplex stalled
     (> 30 s against 2 s) on the programs one or two steps from m*, where the feasible set
     shrinks to a point, and the interior-point method failed ("Solve error") on a few far
-    from it. Returns the last result (status 0: solved, 2: infeasible, else failed)."""
-    for method, options in (("highs-ipm", {}), ("highs-ds", {"time_limit": 120.0})):
+    from it; on the hard level's seed 1024 the interior-point method ran for over 20 minutes
+    without an answer, hence its time limit. Returns the last result (status 0: solved, 2:
+    infeasible, else failed)."""
+    for method, options in (("highs-ipm", {"time_limit": 60.0}),
+                            ("highs-ds", {"time_limit": 120.0})):
         res = linprog(c, A_ub=a, b_ub=b, bounds=bounds, method=method, options=options)
         if res.status in (0, 2):
             break
