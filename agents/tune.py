@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -63,8 +64,11 @@ SAMPLERS = {"ppo": sample_ppo}
 
 def search(algo: str, env_id: str, trials: int, steps: int, base: str | Path | None = None,
            fidelity: str = "modal-reduced", env_kwargs: dict | None = None,
-           validations: int = 5, sampler_seed: int = 0) -> dict:  # fmt: skip
-    """Run the study; returns {"trials": [...], "best": {...}} (see the module docstring)."""
+           validations: int = 5, sampler_seed: int = 0,
+           on_trial: Callable[[dict], None] | None = None) -> dict:  # fmt: skip
+    """Run the study; returns {"trials": [...], "best": {...}} (see the module docstring).
+    ``on_trial`` gets the same dict for the trials so far after each completed trial (the
+    command line writes it: a search cut short keeps what it found)."""
     import optuna
 
     if algo not in SAMPLERS:
@@ -92,7 +96,19 @@ def search(algo: str, env_id: str, trials: int, steps: int, base: str | Path | N
         print(json.dumps(rows[-1]), flush=True)
         if pruned:
             raise optuna.TrialPruned()
+        if on_trial is not None:
+            on_trial(summarize(rows))
         return best[0]
+
+    def summarize(done: list[dict]) -> dict:
+        complete = [r for r in done if r["state"] == "complete"]
+        if not complete:
+            raise RuntimeError(f"every one of the {len(done)} trials was pruned")
+        best = max(complete, key=lambda r: r["score"])
+        entry = {**base_entry, **SAMPLERS[algo](optuna.trial.FixedTrial(best["params"]))}
+        return {"algo": algo, "env_id": env_id, "fidelity": fidelity, "steps_per_trial": steps,
+                "trials_planned": trials, "trials": list(done),
+                "best": {**best, "entry": entry}}  # fmt: skip
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(
@@ -102,13 +118,7 @@ def search(algo: str, env_id: str, trials: int, steps: int, base: str | Path | N
                                            interval_steps=1),  # fmt: skip
     )
     study.optimize(objective, n_trials=trials)
-    complete = [r for r in rows if r["state"] == "complete"]
-    if not complete:
-        raise RuntimeError(f"every one of the {trials} trials was pruned")
-    best = max(complete, key=lambda r: r["score"])
-    entry = {**base_entry, **SAMPLERS[algo](optuna.trial.FixedTrial(best["params"]))}
-    return {"algo": algo, "env_id": env_id, "fidelity": fidelity, "steps_per_trial": steps,
-            "trials": rows, "best": {**best, "entry": entry}}  # fmt: skip
+    return summarize(rows)
 
 
 def write_entry(algo: str, env_id: str, entry: dict, note: str, folder: Path = TUNED) -> Path:
@@ -132,14 +142,18 @@ def main(argv: list[str] | None = None) -> None:
     provenance.add_dirty_option(p)
     a = p.parse_args(argv)
     prov = provenance.start(Path(__file__).resolve().parents[1], a.allow_dirty)
-    result = search(a.algo, a.env, a.trials, a.steps, a.base, validations=a.validations)
     out = RESULTS / f"tune_{a.algo}_{a.env.split('/')[-1]}.json"
-    prov.write_json(out, result)
-    note = (f"agents.tune: best of {a.trials} TPE trials x {a.steps} env steps on validation "
-            f"seeds (trial {result['best']['number']}, score {result['best']['score']:.1f}); "
-            f"see {out.name}")  # fmt: skip
-    path = write_entry(a.algo, a.env, result["best"]["entry"], note)
-    print(f"wrote {out} and {path}")
+
+    def save(result: dict) -> None:  # after every trial: the search so far
+        prov.write_json(out, result)
+        note = (f"agents.tune: best of {len(result['trials'])} of {a.trials} TPE trials x "
+                f"{a.steps} env steps on validation seeds (trial {result['best']['number']}, "
+                f"score {result['best']['score']:.1f}); see {out.name}")  # fmt: skip
+        path = write_entry(a.algo, a.env, result["best"]["entry"], note)
+        print(f"wrote {out} and {path}", flush=True)
+
+    save(search(a.algo, a.env, a.trials, a.steps, a.base, validations=a.validations,
+                on_trial=save))
 
 
 if __name__ == "__main__":

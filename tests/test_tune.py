@@ -39,10 +39,14 @@ def test_search_writes_the_best_validation_trial_as_an_rl_zoo_entry(tmp_path, mo
         return real_train(*args, **kwargs)
 
     monkeypatch.setattr(tune, "train", spy)
+    partial = []  # what a search cut short keeps: the trials so far after each one
     result = search("ppo", "flexgym/RollRecovery-v1", trials=3, steps=128, base=base,
                     fidelity="modal-linear", validations=2,
                     env_kwargs={"max_episode_steps": 30, "n_elements_semispan": 4,
-                                "difficulty": "easy"})  # fmt: skip
+                                "difficulty": "easy"}, on_trial=partial.append)  # fmt: skip
+    assert [len(p["trials"]) for p in partial] == [1, 2, 3]
+    assert partial[-1]["best"] == result["best"] and result["trials_planned"] == 3
+    assert partial[0]["best"]["number"] == 0
     assert seeds == [TRIAL_SEED, TRIAL_SEED + 1, TRIAL_SEED + 2]  # never a shipped run's seed
     rows = result["trials"]
     assert len(rows) == 3 and all(r["state"] == "complete" for r in rows)
