@@ -250,6 +250,19 @@ def flown_recovery_time(phi: np.ndarray, dt: float) -> float:
     return float((bad[-1] + 1) * dt) if bad.size else 0.0
 
 
+def level_summary(rows: list[dict]) -> dict:
+    """Means over the episodes that have a bound; those without (HiGHS gave no answer: their
+    row holds the ``error``) are listed, not averaged in."""
+    solved = [r for r in rows if "error" not in r]
+    t = np.array([r["t_star"] for r in solved])
+    return {"mean_t_star": float(t.mean()), "max_t_star": float(t.max()),
+            "mean_flown_time_to_recover": float(np.nanmean(
+                [r["flown_time_to_recover"] for r in solved])),
+            "max_model_error_deg": float(max(r["model_error_max_deg"] for r in solved)),
+            "episodes_bounded": len(solved),
+            "episodes_without_bound": [r["seed"] for r in rows if "error" in r]}  # fmt: skip
+
+
 def bound_level(level: str, episodes: int, pulses: np.ndarray) -> dict:
     """T* of every evaluation episode of the level, its least-deflection history flown."""
     seeds = [EVAL_SEED + i for i in range(episodes)]
@@ -267,10 +280,16 @@ def bound_level(level: str, episodes: int, pulses: np.ndarray) -> dict:
     guess = None
     p, lim, rate = pulses[:ROLL_INPUTS], dmax[:ROLL_INPUTS], dstep[:ROLL_INPUTS]
     for e in range(episodes):
-        m = guess = min_recovery_step(phi0[e], p, lim, rate, guess=guess)
-        histories[e, :, :ROLL_INPUTS] = least_deflection(phi0[e], p, lim, rate, m)
-        rows.append({"seed": seeds[e], "start_bank_deg": math.degrees(phi0[e, 0]),
-                     "m_star": m, "t_star": recovery_time(m, dt)})  # fmt: skip
+        row = {"seed": seeds[e], "start_bank_deg": math.degrees(phi0[e, 0])}
+        try:
+            m = min_recovery_step(phi0[e], p, lim, rate, guess=guess)
+            histories[e, :, :ROLL_INPUTS] = least_deflection(phi0[e], p, lim, rate, m)
+        except BoundError as err:  # HiGHS gave no answer: the episode has no bound, said so
+            rows.append({**row, "error": str(err)})
+            print(f"{level} seed {seeds[e]}: no bound ({err})", flush=True)
+            continue
+        guess = m
+        rows.append({**row, "m_star": m, "t_star": recovery_time(m, dt)})
         print(f"{level} seed {seeds[e]}: bank {rows[-1]['start_bank_deg']:6.1f} deg, T* "
               f"{rows[-1]['t_star']:5.2f} s", flush=True)  # fmt: skip
     # the rate limit's share, on the replayed episode only (each search costs a minute)
@@ -279,6 +298,8 @@ def bound_level(level: str, episodes: int, pulses: np.ndarray) -> dict:
     flown = fly(venv, histories, seeds)
     venv.close()
     for e, row in enumerate(rows):
+        if "error" in row:
+            continue
         pred = predict(phi0[e], pulses, histories[e])
         err = np.abs(flown["phi"][e] - pred)
         row.update({
@@ -291,13 +312,7 @@ def bound_level(level: str, episodes: int, pulses: np.ndarray) -> dict:
             "applied_error_max_rad": float(np.nanmax(np.abs(flown["applied"][e] - histories[e]))),
             "max_deflection_deg": np.degrees(np.abs(histories[e]).max(axis=0)).tolist(),
         })  # fmt: skip
-    t = np.array([r["t_star"] for r in rows])
-    summary = {"mean_t_star": float(t.mean()), "max_t_star": float(t.max()),
-               "mean_flown_time_to_recover": float(np.nanmean(
-                   [r["flown_time_to_recover"] for r in rows])),
-               "max_model_error_deg": float(max(r["model_error_max_deg"] for r in rows)),
-               }  # fmt: skip
-    return {"summary": summary, "episodes": rows, "replay": {"seed": seeds[0],
+    return {"summary": level_summary(rows), "episodes": rows, "replay": {"seed": seeds[0],
             "phi0": phi0[0].tolist()}}  # fmt: skip
 
 

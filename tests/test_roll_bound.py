@@ -47,3 +47,17 @@ def test_recovery_bound_replays_the_stored_table(level):
     free = rb.min_recovery_step(phi0, pulses, dmax, dstep, rate_limited=False)
     assert free < m
     assert rb.recovery_time(free, stored["dt"]) == row["t_star_without_rate_limit"]
+
+
+def test_an_episode_without_a_bound_is_listed_not_averaged():
+    """A program HiGHS gives no answer to (hard seed 1024: the interior-point method past its
+    60 s, the dual simplex past its 120 s) leaves its episode without a bound: the level's
+    summary names it and averages the others only."""
+    rows = [{"seed": 1000, "t_star": 2.0, "flown_time_to_recover": 5.0, "model_error_max_deg": 1.0},
+            {"seed": 1001, "error": "feasibility program from step 47 failed (status 1)"},
+            {"seed": 1002, "t_star": 3.0, "flown_time_to_recover": 7.0,
+             "model_error_max_deg": 2.0}]  # fmt: skip
+    s = rb.level_summary(rows)
+    assert s["mean_t_star"] == 2.5 and s["max_t_star"] == 3.0
+    assert s["mean_flown_time_to_recover"] == 6.0 and s["max_model_error_deg"] == 2.0
+    assert s["episodes_bounded"] == 2 and s["episodes_without_bound"] == [1001]
