@@ -50,7 +50,8 @@ REFERENCES = ("lqr r=2", "lqr r=4", "lqr r=8", "three-gain")
 ALGORITHMS = {"ppo (medium, nominal)": "ppo-modal-reduced",
               "ppo (whole range)": "ppo_range-modal-reduced",
               "sac (whole range)": "sac_range-modal-reduced",
-              "ppo with memory (whole range)": "ppo_range-memory-modal-reduced"}  # fmt: skip
+              "ppo with memory (whole range)": "ppo_range-memory-modal-reduced",
+              "ppo tuned (whole range)": "ppo_tuned-modal-reduced"}  # fmt: skip
 OUT = RESULTS / "range_study.json"
 FIGURE = ROOT / "docs" / "figures" / "range_profiles.png"
 TAUS = np.linspace(-1.0, 1.5, 51)
