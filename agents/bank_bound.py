@@ -45,15 +45,22 @@ from scipy.linalg import toeplitz
 
 import flexgym  # noqa: F401  (registers the ids)
 from agents.batch_eval import episodes_cli
-from agents.roll_bound import BoundError, fly, limits, predict
+from agents.roll_bound import (
+    INPUTS,
+    PULSE,
+    BoundError,
+    fly,
+    limits,
+    predict,
+    pulse_flights,
+    write_levels,
+)
 from agents.study import EVAL_SEED, RESULTS
 
 TASK = "flexgym/BankTracking-v1"
 LEVELS = ("easy", "medium", "hard")
 EPISODES = 30
 OUT = RESULTS / "bank_bound.json"
-PULSE = 1e-3  # rad, as the roll bound's
-INPUTS = ("aileron", "rudder", "elevator")
 BANK_INPUTS = 2  # the elevator held at trim (module docstring)
 #: the level schedule of the pulse flights (the commands do not enter the dynamics)
 LEVEL_SCHEDULE = {"commands": [(0.0, 0.0)]}
@@ -68,10 +75,7 @@ def free_and_pulses(steps: int) -> tuple[np.ndarray, np.ndarray]:
     """(φ_0 (steps,): the trim's own flight; H (3 inputs, steps): φ per radian of a one-step
     pulse of each input, less φ_0)."""
     venv = _venv(1 + len(INPUTS))
-    d = np.zeros((1 + len(INPUTS), steps, len(INPUTS)))
-    for i in range(len(INPUTS)):
-        d[1 + i, 0, i] = PULSE
-    phi = fly(venv, d, [0] * (1 + len(INPUTS)), options=LEVEL_SCHEDULE)["phi"]
+    phi = pulse_flights(venv, steps, LEVEL_SCHEDULE)
     venv.close()
     return phi[0], (phi[1:] - phi[0]) / PULSE
 
@@ -191,11 +195,7 @@ def main(argv: list[str] | None = None) -> dict:
            "steps": steps, "inputs": list(INPUTS), "limit_rad": dmax.tolist(),
            "rate_step_rad": dstep.tolist(), "pulse_rad": PULSE, "free": phi0.tolist(),
            "pulses": pulses.tolist(), "levels": levels}  # fmt: skip
-    prov.write_json(OUT, out)
-    for level, d in levels.items():
-        print(f"{level}: {d['summary']}")
-    print(f"wrote {OUT}")
-    return out
+    return write_levels(prov, OUT, out)
 
 
 if __name__ == "__main__":

@@ -118,14 +118,20 @@ def fly(venv, deflections: np.ndarray, seeds: list[int], options: dict | None = 
     return {"phi": phi, "applied": applied, "termination": termination}
 
 
+def pulse_flights(venv, steps: int, options: dict) -> np.ndarray:
+    """(1 + 3, steps) φ of the trim flight (row 0) and of a one-step pulse of each input
+    (rows 1-3), on a vector env of four sub-envs reset with ``options``."""
+    d = np.zeros((1 + len(INPUTS), steps, len(INPUTS)))
+    for i in range(len(INPUTS)):
+        d[1 + i, 0, i] = PULSE
+    return fly(venv, d, [0] * (1 + len(INPUTS)), options=options)["phi"]
+
+
 def pulse_responses(steps: int) -> np.ndarray:
     """(3 inputs, steps): φ per radian of a one-step pulse of each input from the level trim,
     less the trim flight without it."""
     venv = _venv(1 + len(INPUTS))
-    d = np.zeros((1 + len(INPUTS), steps, len(INPUTS)))
-    for i in range(len(INPUTS)):
-        d[1 + i, 0, i] = PULSE
-    phi = fly(venv, d, [0] * (1 + len(INPUTS)), options=TRIM_START)["phi"]
+    phi = pulse_flights(venv, steps, TRIM_START)
     venv.close()
     return (phi[1:] - phi[0]) / PULSE
 
@@ -342,10 +348,15 @@ def main(argv: list[str] | None = None) -> dict:
            "rate_step_rad": dstep.tolist(), "pulse_rad": PULSE, "pulses": pulses.tolist(),
            "elevator_to_aileron": float(np.abs(pulses[2]).max() / np.abs(pulses[0]).max()),
            "levels": levels}  # fmt: skip
-    prov.write_json(out_path, out)
-    for level, d in levels.items():
+    return write_levels(prov, out_path, out)
+
+
+def write_levels(prov, path, out: dict) -> dict:
+    """Write a bound's results (stamped by ``prov``) and print each level's summary."""
+    prov.write_json(path, out)
+    for level, d in out["levels"].items():
         print(f"{level}: {d['summary']}")
-    print(f"wrote {out_path}")
+    print(f"wrote {path}")
     return out
 
 
