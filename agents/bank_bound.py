@@ -145,11 +145,12 @@ def bound_level(level: str, episodes: int, phi0: np.ndarray, pulses: np.ndarray)
     command = commanded(venv, steps, dt)
     p, lim, rate = pulses[:BANK_INPUTS], dmax[:BANK_INPUTS], dstep[:BANK_INPUTS]
     histories = np.zeros((episodes, steps, len(INPUTS)))
-    rows = []
+    rows, predicted = [], []
     for e in range(episodes):
         histories[e, :, :BANK_INPUTS], report = least_tracking_error(phi0, command[e], p, lim,
                                                                      rate)  # fmt: skip
         pred = predict(phi0, pulses, histories[e])
+        predicted.append(pred)
         first = math.degrees(command[e][command[e] != 0][0])
         rows.append({"seed": seeds[e], "first_bank_deg": first, "solver": report,
                      "bound_rms_deg": math.degrees(math.sqrt(max(0.0, report["dual_objective"])
@@ -161,8 +162,7 @@ def bound_level(level: str, episodes: int, phi0: np.ndarray, pulses: np.ndarray)
     laws = {name: fly(venv, np.zeros_like(histories), seeds, policy=law)
             for name, law in reference_laws().items()}  # fmt: skip
     venv.close()
-    for e, row in enumerate(rows):
-        pred = predict(phi0, pulses, histories[e])
+    for e, (row, pred) in enumerate(zip(rows, predicted)):
         row.update({
             "flown_rms_deg": tracking_rms_deg(flown["phi"][e], command[e]),
             "flown_termination": flown["termination"][e],

@@ -40,23 +40,25 @@ flexgym/RollRecovery-v0:
 """
 
 
+def _native_conf(tmp_path: Path, **changes) -> Path:
+    """A small PPO entry for RollRecovery-v1 through the native vector env (4 aircraft, 512
+    steps, 16x16 networks), with ``changes`` over it, written as an RL-Zoo file."""
+    import yaml
+
+    entry = {"native_vec_env": True, "n_envs": 4, "n_timesteps": 512, "policy": "MlpPolicy",
+             "normalize": "{'norm_obs': True, 'norm_reward': True}", "n_steps": 32,
+             "batch_size": 64, "n_epochs": 2, "policy_kwargs": "dict(net_arch=[16, 16])",
+             **changes}  # fmt: skip
+    conf = tmp_path / "ppo.yml"
+    conf.write_text(yaml.safe_dump({"flexgym/RollRecovery-v1": entry}))
+    return conf
+
+
 def test_training_through_the_native_vector_env(tmp_path):
     """native_vec_env: the n_envs aircraft step in one batched vector env (BatchedVecEnv +
     VecMonitor); the run writes the same artefacts, its monitor logs every sub-env's episodes
     with the task metrics, and the policy loads with its statistics."""
-    conf = tmp_path / "ppo.yml"
-    conf.write_text("""
-flexgym/RollRecovery-v1:
-  native_vec_env: true
-  n_envs: 4
-  n_timesteps: 512
-  policy: 'MlpPolicy'
-  normalize: "{'norm_obs': True, 'norm_reward': True}"
-  n_steps: 32
-  batch_size: 64
-  n_epochs: 2
-  policy_kwargs: "dict(net_arch=[16, 16])"
-""")
+    conf = _native_conf(tmp_path)
     out = tmp_path / "run"
     cfg = train("ppo", "flexgym/RollRecovery-v1", out, seed=3, fidelity="modal-linear",
                 hyperparams_file=conf, n_evaluations=1, eval_episodes=1,
@@ -73,20 +75,7 @@ def test_checkpoints_are_selected_on_the_same_validation_episodes(tmp_path):
     a frozen policy (learning rate 0, no normalization) every evaluation therefore scores the
     same returns, the best checkpoint is saved with its statistics in run/best, the config says
     which step it is, and RLPolicy flies it by default."""
-    conf = tmp_path / "ppo.yml"
-    conf.write_text("""
-flexgym/RollRecovery-v1:
-  native_vec_env: true
-  n_envs: 4
-  n_timesteps: 512
-  policy: 'MlpPolicy'
-  normalize: false
-  n_steps: 32
-  batch_size: 64
-  n_epochs: 1
-  learning_rate: 0.0
-  policy_kwargs: "dict(net_arch=[16, 16])"
-""")
+    conf = _native_conf(tmp_path, normalize=False, n_epochs=1, learning_rate=0.0)
     out = tmp_path / "run"
     cfg = train("ppo", "flexgym/RollRecovery-v1", out, seed=3, fidelity="modal-linear",
                 hyperparams_file=conf, n_evaluations=2, eval_episodes=3,
@@ -414,20 +403,8 @@ def test_a_frame_stacked_policy_flies_as_it_was_validated(tmp_path):
     from agents.batch_eval import per_episode
     from agents.train import make_vec
 
-    conf = tmp_path / "ppo.yml"
-    conf.write_text("""
-flexgym/RollRecovery-v1:
-  native_vec_env: true
-  frame_stack: 3
-  n_envs: 4
-  n_timesteps: 256
-  policy: 'MlpPolicy'
-  normalize: "{'norm_obs': True, 'norm_reward': True}"
-  n_steps: 32
-  batch_size: 64
-  n_epochs: 2
-  policy_kwargs: "dict(net_arch=[16, 16], log_std_init=-1.0)"
-""")
+    conf = _native_conf(tmp_path, frame_stack=3, n_timesteps=256,
+                        policy_kwargs="dict(net_arch=[16, 16], log_std_init=-1.0)")
     out = tmp_path / "run"
     kwargs = {"max_episode_steps": 12, "n_elements_semispan": 4, "difficulty": "easy"}
     cfg = train("ppo", "flexgym/RollRecovery-v1", out, seed=5, fidelity="modal-linear",
