@@ -87,9 +87,10 @@ def summary(runs: dict[str, np.ndarray]) -> dict[str, float]:
     }
 
 
-def episodes_cli(doc: str, default: int, argv: list[str] | None = None):
+def episodes_cli(doc: str, default: int, argv: list[str] | None = None, options=None):
     """(args, provenance) of a study script that flies ``--episodes`` evaluation episodes and
-    stamps its results (``--allow-dirty``); ``doc``'s first line is its description."""
+    stamps its results (``--allow-dirty``); ``doc``'s first line is its description;
+    ``options(parser)`` adds the script's own."""
     import argparse
 
     from agents.study import ROOT
@@ -97,6 +98,8 @@ def episodes_cli(doc: str, default: int, argv: list[str] | None = None):
 
     ap = argparse.ArgumentParser(description=doc.split("\n")[0])
     ap.add_argument("--episodes", type=int, default=default)
+    if options is not None:
+        options(ap)
     provenance.add_dirty_option(ap)
     args = ap.parse_args(argv)
     return args, provenance.start(ROOT, args.allow_dirty)

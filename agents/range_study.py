@@ -1,5 +1,7 @@
-"""The roll task over its whole range: PPO trained on every level and aircraft against the
-references, in distribution and on the held-out aircraft.
+"""A v1 task over its whole range (``--task roll``, the default, or ``gust``): RL agents trained
+on every level and aircraft against the references, in distribution and on the held-out aircraft.
+
+Roll (RollRecovery-v1):
 
 Controllers, all flown on the same evaluation episodes (seeds EVAL_SEED + i; never a training
 or validation seed) at the fast fidelity through the native vector env:
@@ -11,6 +13,11 @@ or validation seed) at the fast fidelity through the native vector env:
 * PPO and SAC trained over every level and the nine training aircraft
   (agents/hyperparams/v1-range, ``difficulty="mixed"``, ``randomize="train"``, 5 seeds each,
   their validation-selected checkpoints), where shipped.
+
+Gust (GustLoadAlleviation-v1): the open loop; the root-moment law and the tuned three-gain
+output feedback (agents.classical); the LQG, robust LQG and MPC without preview designed at the
+task's settings (agents.policies.gust_references); PPO over every level and the nine training
+aircraft (agents/hyperparams/v1-range), where shipped.
 
 Cells: each level (easy, medium, hard) x the aircraft set: ``train`` (the nine training
 variants) and ``test`` (the eight held-out ones, each beyond its training range); sub-env i flies
@@ -24,20 +31,25 @@ cells as tasks (a reference is one deterministic run); and the performance profi
 fraction of episodes scoring above τ), computed here because rliable.library does not import
 next to pandas 3 (agents/report.py says why).
 
-Writes agents/results/range_study.json and docs/figures/range_profiles.png. Run:
-``python -m agents.range_study`` (about 15 minutes on 2 cores).
+Writes agents/results/range_study.json and docs/figures/range_profiles.png (gust:
+range_study_gust.json, range_profiles_gust.png) and the docs table between the study's markers.
+Run: ``python -m agents.range_study [--task gust]`` (roll: about 25 minutes on one core).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from flexgym.envs.base import HELD_OUT_VARIANTS, TRAINING_VARIANTS
 from flexgym.envs.scores import normalized_score
 
 from agents.batch_eval import episodes_cli, fly_batch, summary
-from agents.classical import ROLL_ID
+from agents.classical import GLA_ID, ROLL_ID
 from agents.pareto import lqr_family
-from agents.policies import RLPolicy, classical_policy, rl_runs
+from agents.policies import RLPolicy, classical_policy, gust_references, rl_runs
 from agents.report import iqm_ci
 from agents.study import RESULTS, ROOT
 
@@ -57,11 +69,43 @@ FIGURE = ROOT / "docs" / "figures" / "range_profiles.png"
 TAUS = np.linspace(-1.0, 1.5, 51)
 
 
-def controllers() -> dict:
-    laws = lqr_family((2.0, 4.0, 8.0))
-    out = {"open loop": None, **laws, "three-gain": classical_policy(ROLL_ID, "three-gain")}
-    runs = rl_runs(TASK)
-    for algo, prefix in ALGORITHMS.items():
+def _roll_references() -> dict:
+    return {**lqr_family((2.0, 4.0, 8.0)), "three-gain": classical_policy(ROLL_ID, "three-gain")}
+
+
+def _gust_references() -> dict:
+    laws = {name: classical_policy(GLA_ID, name) for name in ("root-moment", "tuned-feedback")}
+    return {**laws, **gust_references()}
+
+
+@dataclass(frozen=True)
+class Study:
+    """One task's range study: its references (the best of them per cell is the bar), the RL
+    algorithms (name -> run-name prefix), and where its results, figure and docs table go."""
+
+    task: str
+    references: tuple[str, ...]
+    make_references: Callable[[], dict]
+    algorithms: dict[str, str]
+    out: Path
+    figure: Path
+    marker: str  # the docs/agents.md block <!-- <marker>:begin --> ... <!-- <marker>:end -->
+
+
+STUDIES = {
+    "roll": Study(TASK, REFERENCES, _roll_references, ALGORITHMS, OUT, FIGURE, "range-study"),
+    "gust": Study("flexgym/GustLoadAlleviation-v1",
+                  ("root-moment", "tuned-feedback", "lqg", "lqg-robust", "mpc"), _gust_references,
+                  {"ppo (whole range)": "ppo_range-modal-reduced"},
+                  RESULTS / "range_study_gust.json",
+                  ROOT / "docs" / "figures" / "range_profiles_gust.png", "range-study-gust"),
+}  # fmt: skip
+
+
+def controllers(study: Study = STUDIES["roll"]) -> dict:
+    out = {"open loop": None, **study.make_references()}
+    runs = rl_runs(study.task)
+    for algo, prefix in study.algorithms.items():
         for name, path in runs.items():
             if name.rsplit("-seed", 1)[0] == prefix:
                 out[f"{algo} seed{name.rsplit('-seed', 1)[1]}"] = RLPolicy(path)
@@ -69,7 +113,7 @@ def controllers() -> dict:
 
 
 def fly_cells(policies: dict, episodes_per_aircraft: int = PER_AIRCRAFT, levels=LEVELS,
-              **env_kwargs) -> dict:  # fmt: skip
+              task: str = TASK, **env_kwargs) -> dict:  # fmt: skip
     """{cell "<level>/<aircraft>": {controller: {"summary": ..., "scores": [...]}}}."""
     cells: dict = {}
     for level in levels:
@@ -78,9 +122,9 @@ def fly_cells(policies: dict, episodes_per_aircraft: int = PER_AIRCRAFT, levels=
             cells[key] = {}
             n = episodes_per_aircraft * len(variants)
             for name, policy in policies.items():
-                runs = fly_batch(TASK, policy, n, difficulty=level, randomize=aircraft,
+                runs = fly_batch(task, policy, n, difficulty=level, randomize=aircraft,
                                  **env_kwargs)  # fmt: skip
-                scores = [normalized_score(TASK, level, r) for r in runs["return"]]
+                scores = [normalized_score(task, level, r) for r in runs["return"]]
                 cells[key][name] = {"summary": summary(runs), "scores": scores}
                 s = cells[key][name]["summary"]
                 print(f"{key} {name}: return {s['mean_return']:.1f}, score "
@@ -89,15 +133,15 @@ def fly_cells(policies: dict, episodes_per_aircraft: int = PER_AIRCRAFT, levels=
     return cells
 
 
-def algorithm_statistics(cells: dict) -> dict:
+def algorithm_statistics(cells: dict, references=REFERENCES, algorithms=ALGORITHMS) -> dict:
     """Per algorithm: pooled IQM [CI] of the normalized score per cell and over all cells, the
     probability of improvement over the best reference, and its performance profile."""
     from rliable import metrics
 
     out: dict = {}
-    best_ref = {key: max(REFERENCES, key=lambda r: np.mean(c[r]["scores"]))
+    best_ref = {key: max(references, key=lambda r: np.mean(c[r]["scores"]))
                 for key, c in cells.items()}  # fmt: skip
-    for algo in ALGORITHMS:
+    for algo in algorithms:
         members = sorted({n for c in cells.values() for n in c if n.startswith(algo + " seed")})
         if not members:
             continue
@@ -122,14 +166,14 @@ def algorithm_statistics(cells: dict) -> dict:
                      "ci95_all": [lo, hi], "probability_of_improvement": float(poi),
                      "profile": profile}  # fmt: skip
     refs = {}
-    for r in REFERENCES:
+    for r in references:
         x = np.concatenate([c[r]["scores"] for c in cells.values()])
         refs[r] = {"mean_score_all": float(x.mean()),
                    "profile": [float(np.mean(x > t)) for t in TAUS]}  # fmt: skip
     return {"algorithms": out, "references": refs, "taus": TAUS.tolist()}
 
 
-def plot(data: dict) -> None:
+def plot(data: dict, figure: Path = FIGURE) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -144,16 +188,22 @@ def plot(data: dict) -> None:
         ax.plot(taus, s["profile"], lw=2.2, label=f"{name}, {s['seeds']} seeds pooled")
     ax.set(xlabel="normalized score τ (0 = open loop, 1 = best reference, per level)",
            ylabel="fraction of episodes scoring > τ",
-           title="RollRecovery-v1, every level, training and held-out aircraft")  # fmt: skip
+           title=f"{data['task'].split('/')[-1]}, every level, training and held-out aircraft")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(FIGURE, dpi=120)
+    fig.savefig(figure, dpi=120)
     plt.close(fig)
 
 
 DOC = ROOT / "docs" / "agents.md"
-BEGIN, END = "<!-- range-study:begin -->", "<!-- range-study:end -->"
+
+
+def _markers(marker: str) -> tuple[str, str]:
+    return f"<!-- {marker}:begin -->", f"<!-- {marker}:end -->"
+
+
+BEGIN, END = _markers("range-study")
 
 
 def markdown_table(data: dict) -> str:
@@ -185,25 +235,33 @@ def markdown_table(data: dict) -> str:
     return "\n".join(lines)
 
 
-def doc_block(text: str | None = None) -> str:
-    """The table block of docs/agents.md between the range-study markers."""
+def doc_block(text: str | None = None, marker: str = "range-study") -> str:
+    """The table block of docs/agents.md between a study's markers."""
     text = DOC.read_text() if text is None else text
-    return text.split(BEGIN, 1)[1].split(END, 1)[0].strip("\n")
+    begin, end = _markers(marker)
+    return text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
 
 
 def main(argv: list[str] | None = None) -> None:
-    args, prov = episodes_cli(__doc__, PER_AIRCRAFT, argv)
-    cells = fly_cells(controllers(), args.episodes)
-    data = {"task": TASK, "fidelity": "modal-reduced", "episodes_per_aircraft": args.episodes,
-            "cells": cells, "statistics": algorithm_statistics(cells)}  # fmt: skip
-    prov.write_json(OUT, data)
-    plot(data)
+    def task_option(ap) -> None:
+        ap.add_argument("--task", choices=sorted(STUDIES), default="roll")
+
+    args, prov = episodes_cli(__doc__, PER_AIRCRAFT, argv, task_option)
+    study = STUDIES[args.task]
+    cells = fly_cells(controllers(study), args.episodes, task=study.task)
+    data = {"task": study.task, "fidelity": "modal-reduced",
+            "episodes_per_aircraft": args.episodes, "cells": cells,
+            "statistics": algorithm_statistics(cells, study.references,
+                                               study.algorithms)}  # fmt: skip
+    prov.write_json(study.out, data)
+    plot(data, study.figure)
     text = DOC.read_text()
-    if BEGIN in text:  # the table between the markers, regenerated
-        head, rest = text.split(BEGIN, 1)
-        DOC.write_text(head + BEGIN + "\n" + markdown_table(data) + "\n" + END
-                       + rest.split(END, 1)[1])  # fmt: skip
-    print(f"wrote {OUT}, {FIGURE} and the table of {DOC.name}")
+    begin, end = _markers(study.marker)
+    if begin in text:  # the table between the markers, regenerated
+        head, rest = text.split(begin, 1)
+        DOC.write_text(head + begin + "\n" + markdown_table(data) + "\n" + end
+                       + rest.split(end, 1)[1])  # fmt: skip
+    print(f"wrote {study.out}, {study.figure} and the table of {DOC.name}")
 
 
 if __name__ == "__main__":

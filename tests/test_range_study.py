@@ -1,4 +1,4 @@
-"""agents.range_study: the roll task over its whole range (every level, training and held-out
+"""agents.range_study: a v1 task over its whole range (every level, training and held-out
 aircraft). Verification: the committed results follow from their own episodes (normalized
 scores from the returns by flexgym.envs.scores, the statistics recomputed), and the pipeline,
 flown at a coarse mesh, scores one episode per aircraft of each set in every cell (the
@@ -13,7 +13,7 @@ import pytest
 from flexgym.envs.base import HELD_OUT_VARIANTS, TRAINING_VARIANTS
 from flexgym.envs.scores import normalized_score
 
-from agents.range_study import OUT, TASK, algorithm_statistics, fly_cells
+from agents.range_study import OUT, STUDIES, TASK, algorithm_statistics, fly_cells
 
 COARSE = {"structure": "modal", "aero": "linear", "n_elements_semispan": 4,
           "max_episode_steps": 40}  # fmt: skip
@@ -34,14 +34,26 @@ def test_committed_results_follow_from_their_episodes():
     for algo, s in data["statistics"]["algorithms"].items():
         assert again["algorithms"][algo]["iqm_score_all"] == pytest.approx(s["iqm_score_all"])
         assert again["algorithms"][algo]["probability_of_improvement"] == pytest.approx(
-            s["probability_of_improvement"])
+            s["probability_of_improvement"]
+        )
 
 
-def test_the_pipeline_flies_every_cell_on_its_aircraft():
+@pytest.mark.parametrize("study", ["roll", "gust"])
+def test_the_pipeline_flies_every_cell_on_its_aircraft(study, monkeypatch):
+    import agents.range_study as range_study
+
+    task = STUDIES[study].task
+    flown = []
+    real = range_study.fly_batch
+    monkeypatch.setattr(
+        range_study,
+        "fly_batch",
+        lambda env_id, *a, **k: flown.append(env_id) or real(env_id, *a, **k),
+    )
     zero = lambda obs: np.zeros(3, np.float32)  # noqa: E731
     full = lambda obs: np.ones(3, np.float32)  # noqa: E731
     cells = fly_cells({"open loop": None, "zero": zero, "full": full}, 1, levels=("easy",),
-                      **COARSE)  # fmt: skip
+                      task=task, **COARSE)  # fmt: skip
     assert set(cells) == {"easy/train", "easy/test"}
     for key, variants in (("easy/train", TRAINING_VARIANTS), ("easy/test", HELD_OUT_VARIANTS)):
         c = cells[key]
@@ -50,6 +62,7 @@ def test_the_pipeline_flies_every_cell_on_its_aircraft():
         np.testing.assert_allclose(c["zero"]["scores"], c["open loop"]["scores"])
         assert c["full"]["summary"]["mean_effort"] == pytest.approx(1.0)
         assert c["full"]["summary"]["mean_return"] != c["zero"]["summary"]["mean_return"]
+    assert set(flown) == {task}
 
 
 def test_the_docs_table_is_the_committed_results():
