@@ -1,0 +1,108 @@
+"""An LQG designed for the turbulence task: the gust LQG of agents.lqg with its disturbance model
+chosen for continuous turbulence, on training seeds only.
+
+Why. The gust references (agents.policies.gust_references) were designed on 1-cos gusts
+(agents/gust_study.py: a gust filter of 10 m correlation length, root-moment weight 100, r =
+10). In the von Kármán turbulence of ``flexgym/GustLoadAlleviation-Turbulence-v1`` (length scale
+762 m) their Kalman filter reads the slow turbulence as short gusts, and at the easy and medium
+levels they score below the open loop (envs/reference_scores.json). This design keeps the
+LQG's structure and its identified model (agents/results/gust_model_v1.json, the task's own
+settings) and searches its weights for the turbulence task:
+
+* ``gust_scale``: the correlation length of the disturbance model's shaping filter (m), from the
+  gust design's 10 m to the turbulence's 762 m;
+* ``r``: the control weight; ``moment_weight``: the root moments' weight over the reward's;
+* ``sensor_noise``: the Kalman filter's assumed measurement noise (observation units).
+
+Each design flies the training seeds 0 .. ``--episodes`` - 1 at every level (the task's default
+fast fidelity, one sub-env per episode of the native vector env); the objective is the mean
+return over all of them, among designs without a departure. The evaluation seeds (EVAL_SEED +
+i, agents.reference_scores) are never flown here.
+
+Writes agents/results/turbulence_lqg.json (the grid's scores and the chosen weights), from
+which :func:`design` builds the controller. Run: ``python -m agents.turbulence_lqg`` (about 5
+minutes on one core).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+
+from agents import lqg
+from agents.batch_eval import episodes_cli, fly_batch, summary
+from agents.study import RESULTS
+
+TASK = "flexgym/GustLoadAlleviation-Turbulence-v1"
+LEVELS = ("easy", "medium", "hard")
+OUT = RESULTS / "turbulence_lqg.json"
+TRAINING_FIRST_SEED = 0
+EPISODES = 12
+#: the grid (gust_scale m, r, moment_weight, sensor_noise)
+GRID = {
+    "gust_scale": (10.0, 100.0, 762.0),
+    "r": (1.0, 10.0, 100.0),
+    "moment_weight": (1.0, 10.0, 100.0),
+    "sensor_noise": (0.01, 0.3),
+}
+
+
+def design(weights: dict | None = None):
+    """The turbulence LQG at ``weights`` (default: the chosen ones of OUT)."""
+    if weights is None:
+        weights = json.loads(OUT.read_text())["chosen"]
+    return lqg.design_lqg(lqg.load_model(lqg.V1_MODEL_FILE), **weights)
+
+
+def score(weights: dict, episodes: int, **env_kwargs) -> dict:
+    """Mean return, departures and effort of a design over the training seeds at every level."""
+    controller = design(weights)
+    rows = {}
+    for level in LEVELS:
+        runs = fly_batch(TASK, controller, episodes, first_seed=TRAINING_FIRST_SEED,
+                         difficulty=level, **env_kwargs)  # fmt: skip
+        rows[level] = summary(runs)
+    return {"weights": weights,
+            "mean_return": float(np.mean([r["mean_return"] for r in rows.values()])),
+            "departures": int(sum(r["departures"] for r in rows.values())),
+            "levels": rows}  # fmt: skip
+
+
+def search(episodes: int = EPISODES, grid: dict = GRID, **env_kwargs) -> dict:
+    """Every design of ``grid`` and the open loop on the training seeds; the best without a
+    departure is ``chosen``."""
+    open_loop = {level: summary(fly_batch(TASK, None, episodes, first_seed=TRAINING_FIRST_SEED,
+                                          difficulty=level, **env_kwargs))
+                 for level in LEVELS}  # fmt: skip
+    names = list(grid)
+    results = []
+    for values in itertools.product(*(grid[n] for n in names)):
+        row = score(dict(zip(names, values)), episodes, **env_kwargs)
+        results.append(row)
+        print(f"{row['weights']}: mean return {row['mean_return']:.2f}, "
+              f"departures {row['departures']}", flush=True)  # fmt: skip
+    ok = [r for r in results if r["departures"] == 0]
+    if not ok:
+        raise RuntimeError("every turbulence LQG design departed on the training seeds")
+    best = max(ok, key=lambda r: r["mean_return"])
+    seeds = [TRAINING_FIRST_SEED, TRAINING_FIRST_SEED + episodes - 1]
+    return {"task": TASK, "training_seeds": seeds,
+            "levels": list(LEVELS), "open_loop": open_loop,
+            "open_loop_mean_return": float(np.mean([r["mean_return"]
+                                                    for r in open_loop.values()])),
+            "grid": results, "chosen": best["weights"],
+            "chosen_mean_return": best["mean_return"]}  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> None:
+    args, prov = episodes_cli(__doc__, EPISODES, argv)
+    data = search(args.episodes)
+    prov.write_json(OUT, data)
+    print(f"chosen {data['chosen']}: mean return {data['chosen_mean_return']:.2f} "
+          f"(open loop {data['open_loop_mean_return']:.2f}); wrote {OUT}")
+
+
+if __name__ == "__main__":
+    main()
