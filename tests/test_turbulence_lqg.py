@@ -1,0 +1,47 @@
+"""agents.turbulence_lqg: the turbulence task's LQG search. Verification: the committed choice is
+the grid's best design without a departure, on the training seeds; the design carries the
+chosen weights; the search pipeline flies the training seeds (never the evaluation seeds) of
+every level at a coarse mesh."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from agents import turbulence_lqg
+from agents.study import EVAL_SEED
+
+COARSE = {"structure": "modal", "aero": "linear", "n_elements_semispan": 4,
+          "max_episode_steps": 10}  # fmt: skip
+
+
+def test_committed_choice_is_the_best_design_without_departure():
+    if not turbulence_lqg.OUT.exists():
+        pytest.skip("agents/results/turbulence_lqg.json not produced yet")
+    data = json.loads(turbulence_lqg.OUT.read_text())
+    ok = [r for r in data["grid"] if r["departures"] == 0]
+    best = max(ok, key=lambda r: r["mean_return"])
+    assert data["chosen"] == best["weights"]
+    assert data["training_seeds"][1] < EVAL_SEED
+    info = turbulence_lqg.design().info
+    assert {k: info[k] for k in data["chosen"]} == data["chosen"]
+
+
+def test_search_flies_the_training_seeds_of_every_level(monkeypatch):
+    flown = []
+    real = turbulence_lqg.fly_batch
+
+    def spy(env_id, policy, episodes, first_seed, **kwargs):
+        flown.append((env_id, first_seed, episodes, kwargs["difficulty"]))
+        return real(env_id, policy, episodes, first_seed=first_seed, **kwargs)
+
+    monkeypatch.setattr(turbulence_lqg, "fly_batch", spy)
+    grid = {"gust_scale": (762.0,), "r": (10.0, 100.0), "moment_weight": (1.0,),
+            "sensor_noise": (0.3,)}  # fmt: skip
+    data = turbulence_lqg.search(2, grid, **COARSE)
+    assert len(data["grid"]) == 2 and data["chosen"] in [r["weights"] for r in data["grid"]]
+    assert {f[0] for f in flown} == {turbulence_lqg.TASK}
+    assert {f[1] for f in flown} == {0} and {f[2] for f in flown} == {2}
+    assert sorted({f[3] for f in flown}) == sorted(turbulence_lqg.LEVELS)
+    assert len(flown) == 3 * 3  # the open loop and two designs, at every level
