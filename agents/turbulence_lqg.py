@@ -16,7 +16,9 @@ settings) and searches its weights for the turbulence task:
 
 Each design flies the training seeds 0 .. ``--episodes`` - 1 at every level (the task's default
 fast fidelity, one sub-env per episode of the native vector env); the objective is the mean
-return over all of them, among designs without a departure. The evaluation seeds (EVAL_SEED +
+return over all of them, among designs without a departure. Two stages: the coarse grid GRID,
+then a refinement around its best (each weight x 1/3, 1, 3; the gust scale at most the
+turbulence's 762 m). The evaluation seeds (EVAL_SEED +
 i, agents.reference_scores) are never flown here.
 
 Writes agents/results/turbulence_lqg.json (the grid's scores and the chosen weights), from
@@ -70,23 +72,44 @@ def score(weights: dict, episodes: int, **env_kwargs) -> dict:
             "levels": rows}  # fmt: skip
 
 
-def search(episodes: int = EPISODES, grid: dict = GRID, **env_kwargs) -> dict:
-    """Every design of ``grid`` and the open loop on the training seeds; the best without a
-    departure is ``chosen``."""
-    open_loop = {level: summary(fly_batch(TASK, None, episodes, first_seed=TRAINING_FIRST_SEED,
-                                          difficulty=level, **env_kwargs))
-                 for level in LEVELS}  # fmt: skip
-    names = list(grid)
-    results = []
-    for values in itertools.product(*(grid[n] for n in names)):
-        row = score(dict(zip(names, values)), episodes, **env_kwargs)
-        results.append(row)
-        print(f"{row['weights']}: mean return {row['mean_return']:.2f}, "
-              f"departures {row['departures']}", flush=True)  # fmt: skip
+def refinement(best: dict) -> dict:
+    """The second stage's grid: every weight of ``best`` times 1/3, 1 and 3."""
+    grid = {k: tuple(float(f"{v * f:.3g}") for f in (1 / 3, 1.0, 3.0)) for k, v in best.items()}
+    grid["gust_scale"] = tuple(sorted({min(v, 762.0) for v in grid["gust_scale"]}))
+    return grid
+
+
+def _best(results: list[dict]) -> dict:
     ok = [r for r in results if r["departures"] == 0]
     if not ok:
         raise RuntimeError("every turbulence LQG design departed on the training seeds")
-    best = max(ok, key=lambda r: r["mean_return"])
+    return max(ok, key=lambda r: r["mean_return"])
+
+
+def search(episodes: int = EPISODES, grid: dict = GRID, refine: bool = True,
+           **env_kwargs) -> dict:  # fmt: skip
+    """Every design of ``grid`` (then of its refinement around the best, if ``refine``) and the
+    open loop on the training seeds; the best without a departure is ``chosen``."""
+    open_loop = {level: summary(fly_batch(TASK, None, episodes, first_seed=TRAINING_FIRST_SEED,
+                                          difficulty=level, **env_kwargs))
+                 for level in LEVELS}  # fmt: skip
+    results: list[dict] = []
+    stages = [grid]
+    while stages:
+        stage = stages.pop()
+        names = list(stage)
+        for values in itertools.product(*(stage[n] for n in names)):
+            weights = dict(zip(names, values))
+            if any(r["weights"] == weights for r in results):
+                continue
+            row = score(weights, episodes, **env_kwargs)
+            row["stage"] = 1 if stage is grid else 2
+            results.append(row)
+            print(f"{row['weights']}: mean return {row['mean_return']:.2f}, "
+                  f"departures {row['departures']}", flush=True)  # fmt: skip
+        if refine and stage is grid:
+            stages.append(refinement(_best(results)["weights"]))
+    best = _best(results)
     seeds = [TRAINING_FIRST_SEED, TRAINING_FIRST_SEED + episodes - 1]
     return {"task": TASK, "training_seeds": seeds,
             "levels": list(LEVELS), "open_loop": open_loop,

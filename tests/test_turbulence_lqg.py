@@ -39,9 +39,16 @@ def test_search_flies_the_training_seeds_of_every_level(monkeypatch):
     monkeypatch.setattr(turbulence_lqg, "fly_batch", spy)
     grid = {"gust_scale": (762.0,), "r": (10.0, 100.0), "moment_weight": (1.0,),
             "sensor_noise": (0.3,)}  # fmt: skip
-    data = turbulence_lqg.search(2, grid, **COARSE)
+    data = turbulence_lqg.search(2, grid, refine=False, **COARSE)
     assert len(data["grid"]) == 2 and data["chosen"] in [r["weights"] for r in data["grid"]]
     assert {f[0] for f in flown} == {turbulence_lqg.TASK}
     assert {f[1] for f in flown} == {0} and {f[2] for f in flown} == {2}
     assert sorted({f[3] for f in flown}) == sorted(turbulence_lqg.LEVELS)
     assert len(flown) == 3 * 3  # the open loop and two designs, at every level
+
+
+def test_refinement_brackets_the_best_design():
+    grid = turbulence_lqg.refinement({"gust_scale": 762.0, "r": 100.0, "moment_weight": 1.0,
+                                      "sensor_noise": 0.3})  # fmt: skip
+    assert grid == {"gust_scale": (254.0, 762.0), "r": (33.3, 100.0, 300.0),
+                    "moment_weight": (0.333, 1.0, 3.0), "sensor_noise": (0.1, 0.3, 0.9)}
