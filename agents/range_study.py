@@ -96,7 +96,8 @@ STUDIES = {
     "roll": Study(TASK, REFERENCES, _roll_references, ALGORITHMS, OUT, FIGURE, "range-study"),
     "gust": Study("flexgym/GustLoadAlleviation-v1",
                   ("root-moment", "tuned-feedback", "lqg", "lqg-robust", "mpc"), _gust_references,
-                  {"ppo (whole range)": "ppo_range-modal-reduced"},
+                  {"ppo (whole range)": "ppo_range-modal-reduced",
+                   "sac (whole range)": "sac_range-modal-reduced"},
                   RESULTS / "range_study_gust.json",
                   ROOT / "docs" / "figures" / "range_profiles_gust.png", "range-study-gust"),
 }  # fmt: skip

@@ -1,4 +1,4 @@
-# SAC on the v1 roll task over its whole range (every level, the nine training aircraft: see
+# SAC on the v1 roll and gust tasks over their whole range (every level, the nine training aircraft: see
 # ppo.yml), through the native batched vector env with one sub-env per aircraft. Untuned: the
 # settings of ../reduced/sac.yml, except the update ratio: 9 transitions per vector step and 2
 # gradient steps per vector step (0.22 gradient steps per env step, not 1), which is what puts
@@ -10,6 +10,26 @@ flexgym/RollRecovery-v1:
   env_kwargs: "dict(difficulty='mixed', randomize='train')"
   n_envs: 9
   # 2e5 steps = 333 episodes of 600 steps
+  n_timesteps: !!float 2e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  learning_starts: 5000
+  buffer_size: 200000
+  batch_size: 256
+  learning_rate: !!float 7.3e-4
+  gamma: 0.98
+  tau: 0.02
+  train_freq: 1
+  gradient_steps: 2
+  ent_coef: 'auto'
+  policy_kwargs: "dict(net_arch=[64, 64])"
+
+flexgym/GustLoadAlleviation-v1:
+  # the roll entry's settings on the gust task over its whole range
+  native_vec_env: true
+  env_kwargs: "dict(difficulty='mixed', randomize='train')"
+  n_envs: 9
+  # 2e5 steps = 1,667 episodes of 120 steps
   n_timesteps: !!float 2e5
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"
