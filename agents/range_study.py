@@ -16,8 +16,8 @@ or validation seed) at the fast fidelity through the native vector env:
 
 Gust (GustLoadAlleviation-v1): the open loop; the root-moment law and the tuned three-gain
 output feedback (agents.classical); the LQG, robust LQG and MPC without preview designed at the
-task's settings (agents.policies.gust_references); PPO over every level and the nine training
-aircraft (agents/hyperparams/v1-range), where shipped.
+task's settings (agents.policies.gust_references); PPO and SAC over every level and the nine
+training aircraft (agents/hyperparams/v1-range, 5 seeds each), where shipped.
 
 Cells: each level (easy, medium, hard) x the aircraft set: ``train`` (the nine training
 variants) and ``test`` (the eight held-out ones, each beyond its training range); sub-env i flies
