@@ -15,7 +15,9 @@ on:
   restarted from the previous coupling pass (``CoupledSimulation.restart_modal_newton``);
 * the nonlinear beam's Newton matrix gathered into a cached CSC layout
   (``BeamModel.sparse_matrix``; off: converted from BSR) and factorized in its natural column
-  order (``flexgym.structure.dynamic.NEWTON_COLUMN_ORDER``; off: COLAMD).
+  order (``flexgym.structure.dynamic.NEWTON_COLUMN_ORDER``; off: COLAMD);
+* the Newton matrix solved as a banded block bordered by the rigid-body rows
+  (``flexgym.structure.dynamic.NEWTON_SOLVER = "banded"``; off: SuperLU).
 
 Writes ``benchmarks/results/truth_levers.json`` (``truth_levers_wake_reuse.json`` with
 ``--wake-reuse``): per case the median agent steps/s of the
@@ -54,6 +56,7 @@ def switches(env, wake_reuse: bool = False):
     amap, model = sim.aircraft.aero_map, sim.aircraft.model
     sweeps = uvlm_module._REFINE_SWEEPS
     order = dynamic.NEWTON_COLUMN_ORDER
+    solver = dynamic.NEWTON_SOLVER
 
     def set_levers(on: bool) -> None:
         amap._is_real = AeroStructureMap._is_real if on else (lambda state: False)
@@ -63,6 +66,7 @@ def switches(env, wake_reuse: bool = False):
         # an empty layout cache is rebuilt on the next call; None entries mean "convert"
         model.__dict__["_csc_layout"] = {} if on else {True: None, False: None}
         dynamic.NEWTON_COLUMN_ORDER = order if on else "COLAMD"
+        dynamic.NEWTON_SOLVER = solver if on else "superlu"
 
     return (lambda: set_levers(True)), (lambda: set_levers(False))
 

@@ -434,6 +434,7 @@ def test_natural_column_order_gives_the_same_flight(monkeypatch):
 
     model, tip = flying_frame()
     out = []
+    monkeypatch.setattr(dynamic, "NEWTON_SOLVER", "superlu")
     for order in ("COLAMD", "NATURAL"):
         monkeypatch.setattr(dynamic, "NEWTON_COLUMN_ORDER", order)
         integ = NewmarkIntegrator(model, 0.1, loads=_pulse_loads(model, tip), free_flying=True)
@@ -445,3 +446,73 @@ def test_natural_column_order_gives_the_same_flight(monkeypatch):
         ref = getattr(a, f)
         assert np.abs(getattr(b, f) - ref).max() <= 1e-9 * (1.0 + np.abs(ref).max())
     assert np.abs(b.beta - a.beta).max() <= 1e-9 * (1.0 + np.abs(a.beta).max())
+
+
+def _hale_newton_matrix(with_rigid):
+    """The HALE's Newmark Newton matrix (blocks) at its undeformed shape, Δt = 0.05 s."""
+    from flexgym.aircraft.hale import build_hale
+
+    model = build_hale().model
+    integ = NewmarkIntegrator(model, 0.05, free_flying=with_rigid)
+    h, bn = integ.dt, integ.beta_n
+    st = BeamState.undeformed(model.nodes0)
+    st.beta = np.array([30.0, 0.0, 1.0, 0.1, 0.05, 0.02])  # flying and turning
+    integ.asm.evaluate(st, NodalLoads(model.n_nodes), np.array([0.0, 0.0, 9.81]),
+                       factors=(1.0, integ.gamma / (bn * h), 1.0 / (bn * h * h)))  # fmt: skip
+    return model, integ
+
+
+@pytest.mark.parametrize("with_rigid", [True, False])
+def test_banded_newton_solve_matches_dense_lu(with_rigid):
+    """Reference: LAPACK's dense LU (numpy.linalg.solve) of the same HALE Newton matrix (cond ~
+    3e9 in free flight). The banded solve with the rigid-body border must reach the dense
+    solve's backward error: relative residual within 10x of it (and <= 1e-6), the solutions
+    within 1e-6 relative (cond x round-off)."""
+    model, integ = _hale_newton_matrix(with_rigid)
+    layout = model.banded_layout(integ.asm.blocks, with_rigid)
+    assert layout is not None and (layout.kl, layout.ku) == (17, 17)
+    assert layout.n_border == (6 if with_rigid else 0)
+    a = integ.asm.matrix(with_rigid=with_rigid).toarray()
+    b = np.random.default_rng(0).normal(size=a.shape[0])
+    x = layout.factorize(integ.asm.blocks).solve(b)
+    x_ref = np.linalg.solve(a, b)
+    res, res_ref = (np.abs(a @ y - b).max() / np.abs(b).max() for y in (x, x_ref))
+    assert res <= max(10 * res_ref, 1e-14) and res <= 1e-6
+    assert np.abs(x - x_ref).max() <= 1e-6 * np.abs(x_ref).max()
+
+
+def test_banded_solver_gives_the_same_flight_as_superlu(monkeypatch):
+    """Reference: the flying frame's pulse response with SuperLU's Newton solves. The banded
+    solves must give the same states to 1e-9 relative after 5 s (Newton tolerance 1e-9)."""
+    import flexgym.structure.dynamic as dynamic
+
+    model, tip = flying_frame()
+    out = []
+    for solver in ("superlu", "banded"):
+        monkeypatch.setattr(dynamic, "NEWTON_SOLVER", solver)
+        integ = NewmarkIntegrator(model, 0.1, loads=_pulse_loads(model, tip), free_flying=True)
+        integ.initialize(BeamState.undeformed(model.nodes0))
+        assert (integ._newton_factorization().__class__.__name__ == "BandedFactorization") is (
+            solver == "banded")  # fmt: skip
+        integ.run(50)
+        out.append(integ.state)
+    a, b = out
+    for f in ("pos", "rot", "vel", "rotvel"):
+        ref = getattr(a, f)
+        assert np.abs(getattr(b, f) - ref).max() <= 1e-9 * (1.0 + np.abs(ref).max())
+    assert np.abs(b.beta - a.beta).max() <= 1e-9 * (1.0 + np.abs(a.beta).max())
+
+
+def test_banded_solver_falls_back_and_reports_singular(monkeypatch):
+    """A pattern wider than MAX_BAND_FRACTION of the block is left to SuperLU; a singular
+    matrix raises as SuperLU does (RuntimeError), which Newmark reports as ConvergenceError."""
+    import flexgym.structure.banded as banded
+
+    model, integ = _hale_newton_matrix(True)
+    zero = np.zeros_like(integ.asm.blocks)
+    with pytest.raises(RuntimeError, match="singular"):
+        model.banded_layout(zero, True).factorize(zero)
+    monkeypatch.setattr(banded, "MAX_BAND_FRACTION", 0.01)
+    model.__dict__.pop("_banded_layout")
+    assert model.banded_layout(integ.asm.blocks, True) is None
+    assert integ._newton_factorization().__class__.__name__ == "SuperLU"

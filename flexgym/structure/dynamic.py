@@ -38,6 +38,11 @@ PrescribedMotion = Callable[[float], tuple[np.ndarray, np.ndarray]]
 #: (bordered by the six rigid-body rows), and COLAMD's reordering costs more than it saves (HALE,
 #: 390 DoF: 0.64 against 1.2 ms per factorization; same solution to round-off)
 NEWTON_COLUMN_ORDER = "NATURAL"
+#: the Newton matrix's direct solver: "banded" (LAPACK's banded LU of the structural block
+#: bordered by the rigid-body rows, flexgym.structure.banded; SuperLU where the pattern is not
+#: banded) or "superlu". Same solution to round-off; HALE: 0.37 against 0.83 ms per
+#: factorization and solve in free flight, 0.11 against 0.99 ms clamped
+NEWTON_SOLVER = "banded"
 
 
 @dataclass
@@ -324,8 +329,7 @@ class NewmarkIntegrator:
             ref = max(res, 1e-300) if ref is None else ref
             history.append(res)
             try:
-                dx = spla.splu(self.asm.matrix(with_rigid=self.free_flying),
-                               permc_spec=NEWTON_COLUMN_ORDER).solve(-r)  # fmt: skip
+                dx = self._newton_factorization().solve(-r)
             except RuntimeError as exc:
                 raise ConvergenceError(
                     f"singular iteration matrix at t = {st.time:.6g}", st, r.copy(), history
@@ -362,6 +366,15 @@ class NewmarkIntegrator:
             r.copy(),
             history,
         )
+
+    def _newton_factorization(self):
+        """LU of the Newton matrix just assembled (raises RuntimeError if it is singular)."""
+        rigid = self.free_flying
+        if NEWTON_SOLVER == "banded":
+            layout = self.model.banded_layout(self.asm.blocks, rigid)
+            if layout is not None:
+                return layout.factorize(self.asm.blocks)
+        return spla.splu(self.asm.matrix(with_rigid=rigid), permc_spec=NEWTON_COLUMN_ORDER)
 
     def _advance_frame(self, old: BeamState, st: BeamState) -> None:
         advance_frame(old, st, self.dt)

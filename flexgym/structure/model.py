@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from flexgym.structure.banded import BandedLayout
 from flexgym.structure.errors import BeamInputError
 from flexgym.structure.sections import Section, rigid_body_mass_matrix
 
@@ -443,6 +444,16 @@ class BeamModel:
         if layout is None:
             return self._sparse_matrix(blocks, with_rigid)
         return self._gathered(blocks, layout)
+
+    def banded_layout(self, blocks: np.ndarray, with_rigid: bool) -> BandedLayout | None:
+        """The matrix of :meth:`sparse_matrix` as a banded block bordered by the rigid-body rows
+        (:mod:`flexgym.structure.banded`), or None where its pattern is not banded."""
+        cache = self.__dict__.setdefault("_banded_layout", {})
+        if with_rigid not in cache:
+            self.sparse_matrix(blocks, with_rigid)  # builds the CSC layout it is made from
+            border = self.n_dof - self.n_struct if with_rigid else 0
+            cache[with_rigid] = BandedLayout.for_pattern(self._csc_layout[with_rigid], border)
+        return cache[with_rigid]
 
     @staticmethod
     def _gathered(blocks: np.ndarray, layout: tuple) -> sp.csc_matrix:
