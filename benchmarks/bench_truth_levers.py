@@ -17,11 +17,13 @@ on:
   (``BeamModel.sparse_matrix``; off: converted from BSR) and factorized in its natural column
   order (``flexgym.structure.dynamic.NEWTON_COLUMN_ORDER``; off: COLAMD);
 * the Newton matrix solved as a banded block bordered by the rigid-body rows
-  (``flexgym.structure.dynamic.NEWTON_SOLVER = "banded"``; off: SuperLU).
+  (``flexgym.structure.dynamic.NEWTON_SOLVER = "banded"``; off: SuperLU);
+* a Newton attempt that can still be split into two half steps given 10 iterations
+  (``flexgym.structure.dynamic.SPLIT_AFTER``; off: ``max_iterations``, 25).
 
 Writes ``benchmarks/results/truth_levers.json`` (``truth_levers_wake_reuse.json`` with
-``--wake-reuse``): per case the median agent steps/s of the
-blocks with the levers off and on, and their ratio. Run: ``python
+``--wake-reuse``, ``truth_levers_structure.json`` with ``--only structure``): per case the median
+agent steps/s of the blocks with the levers off and on, and their ratio. Run: ``python
 benchmarks/bench_truth_levers.py`` (about 10 minutes on one core).
 """
 
@@ -44,10 +46,15 @@ TASKS = ("flexgym/RollRecovery-v1", "flexgym/GustLoadAlleviation-v1")
 STRUCTURES = ("nonlinear", "modal")
 
 
-def switches(env, wake_reuse: bool = False):
+#: the levers that ``--only structure`` switches (the rest stay on in both settings)
+STRUCTURE_LEVERS = ("banded", "split")
+
+
+def switches(env, wake_reuse: bool = False, only: tuple[str, ...] | None = None):
     """(on, off): every default lever of issue 23 on / off in this env's simulation; with
     ``wake_reuse`` "on" includes the two opt-in ones (the reuse of the older wake's velocity,
-    the modal Newton restarted from the previous pass)."""
+    the modal Newton restarted from the previous pass); with ``only`` (lever names of
+    STRUCTURE_LEVERS) "off" switches those alone."""
     import flexgym.aero.uvlm as uvlm_module
     import flexgym.structure.dynamic as dynamic
     from flexgym.coupling.mapping import AeroStructureMap
@@ -57,8 +64,14 @@ def switches(env, wake_reuse: bool = False):
     sweeps = uvlm_module._REFINE_SWEEPS
     order = dynamic.NEWTON_COLUMN_ORDER
     solver = dynamic.NEWTON_SOLVER
+    split_after = dynamic.SPLIT_AFTER
+    levers = STRUCTURE_LEVERS if only is None else only
 
     def set_levers(on: bool) -> None:
+        dynamic.NEWTON_SOLVER = solver if on or "banded" not in levers else "superlu"
+        dynamic.SPLIT_AFTER = split_after if on or "split" not in levers else None
+        if only is not None:
+            return
         amap._is_real = AeroStructureMap._is_real if on else (lambda state: False)
         sim.restart_modal_newton = on and wake_reuse
         uvlm_module._REFINE_SWEEPS = sweeps if on else 0
@@ -66,7 +79,6 @@ def switches(env, wake_reuse: bool = False):
         # an empty layout cache is rebuilt on the next call; None entries mean "convert"
         model.__dict__["_csc_layout"] = {} if on else {True: None, False: None}
         dynamic.NEWTON_COLUMN_ORDER = order if on else "COLAMD"
-        dynamic.NEWTON_SOLVER = solver if on else "superlu"
 
     return (lambda: set_levers(True)), (lambda: set_levers(False))
 
@@ -77,6 +89,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--steps", type=int, default=15, help="timed agent steps per block")
     ap.add_argument("--wake-reuse", action="store_true",
                     help="'on' includes the opt-in CoupledSimulation.reuse_wake_velocity")
+    ap.add_argument("--only", choices=("structure",),
+                    help="switch only this session's structure levers (banded Newton solve, "
+                         "early split); the others stay on")
     provenance.add_dirty_option(ap)
     args = ap.parse_args(argv)
     prov = provenance.start(ROOT, args.allow_dirty)
@@ -90,7 +105,8 @@ def main(argv: list[str] | None = None) -> None:
     for task in TASKS:
         for structure in STRUCTURES:
             env = gym.make(task, structure=structure, aero="nonlinear")
-            on, off = switches(env, args.wake_reuse)
+            on, off = switches(env, args.wake_reuse,
+                               STRUCTURE_LEVERS if args.only == "structure" else None)
             shape = env.action_space.shape
             rates = {"off": [], "on": []}
             for block in range(2 * args.blocks):
@@ -113,8 +129,11 @@ def main(argv: list[str] | None = None) -> None:
             print(f"{task} {structure}: off {off_rate:.2f}, on {on_rate:.2f} agent steps/s "
                   f"(x{on_rate / off_rate:.2f})", flush=True)  # fmt: skip
     out = OUT.with_name("truth_levers_wake_reuse.json") if args.wake_reuse else OUT
+    if args.only:
+        out = OUT.with_name(f"truth_levers_{args.only}.json")
     prov.write_json(out, {"cases": cases, "steps_per_block": args.steps, "sigma": 1.5,
-                          "threads": 1, "wake_reuse": args.wake_reuse})  # fmt: skip
+                          "threads": 1, "wake_reuse": args.wake_reuse,
+                          "only": args.only})  # fmt: skip
     print(f"wrote {out}")
 
 

@@ -398,17 +398,47 @@ def test_failed_step_is_retried_as_half_steps(monkeypatch):
     ref.run(2)
     real = integ._step_once
 
-    def flaky():
+    def flaky(*args):
         if integ.dt > 0.075:
             from flexgym.structure import ConvergenceError
 
             raise ConvergenceError("forced")
-        return real()
+        return real(*args)
 
     monkeypatch.setattr(integ, "_step_once", flaky)
     integ.step()
     assert np.isclose(integ.state.time, 0.1) and integ.dt == 0.1
     assert np.allclose(integ.state.pos, ref.state.pos, atol=1e-12)
+
+
+def test_an_attempt_that_can_still_be_halved_stops_after_split_after(monkeypatch):
+    """While a step can still be split, its Newton gets SPLIT_AFTER iterations; the last level
+    (Δt/8) gets max_iterations, and a failure there is raised with its full history."""
+    import flexgym.structure.dynamic as dynamic
+    from flexgym.structure import ConvergenceError
+
+    model, ids = wing(4)
+    loads = NodalLoads(model.n_nodes)
+    loads.dead_force[ids[-1]] = [0, 0, 0.01]
+    integ = NewmarkIntegrator(model, 0.1, loads=loads, max_iterations=7)
+    integ.initialize(BeamState.undeformed(model.nodes0))
+    integ.tol = 0.0  # never converges: every attempt runs to its limit
+    monkeypatch.setattr(dynamic, "SPLIT_AFTER", 3)
+    lengths = []
+    real = integ._step_once
+
+    def counted(*args):
+        try:
+            return real(*args)
+        except ConvergenceError as exc:
+            lengths.append((round(integ.dt, 4), len(exc.history)))
+            raise
+
+    monkeypatch.setattr(integ, "_step_once", counted)
+    with pytest.raises(ConvergenceError) as info:
+        integ.step()
+    assert lengths == [(0.1, 3), (0.05, 3), (0.025, 3), (0.0125, 7)]
+    assert len(info.value.history) == 7 and "in 7 iterations" in str(info.value)
 
 
 def test_gathered_newton_matrix_is_the_bsr_conversion():

@@ -166,8 +166,10 @@ class CoupledSimulation:
     coupling_reuse: int = 8
     #: coupling passes reuse the velocity of the wake shed before t_n (UVLM.step reuse_wake),
     #: evaluated at the first pass's points: opt-in, since it is not exact (the lattice moves
-    #: between passes): it moves the committed validation trajectories by up to 1.7e-5 of their
-    #: scale (tests/test_replay.py holds them to 1e-5) for about 1.1-1.2x in speed
+    #: between passes) and its error is not small where the coupling is stiff: over the first
+    #: second of the σ = 1.5 HALE roll (validation/hale_roll.py) it moves the tip accelerations
+    #: by 5.7e-4 of their scale with the nonlinear beam and by 0.17 with the mean-axes structure,
+    #: whose coupling pass counts change in a third of the steps (docs/hale.md §3.2)
     reuse_wake_velocity: bool = False
     #: the modal structure's Newton restarted from the previous coupling pass's solution:
     #: opt-in, since it converges to another iterate within the Newton tolerance, which moved

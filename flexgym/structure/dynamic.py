@@ -43,6 +43,13 @@ NEWTON_COLUMN_ORDER = "NATURAL"
 #: banded) or "superlu". Same solution to round-off; HALE: 0.37 against 0.83 ms per
 #: factorization and solve in free flight, 0.11 against 0.99 ms clamped
 NEWTON_SOLVER = "banded"
+#: Newton iterations an attempt gets while it can still be retried as two half steps (the last,
+#: Δt/8, gets ``max_iterations``): an attempt that has not converged by then rarely does, and
+#: the two half steps cost less than its remaining iterations. HALE under RL-like random
+#: commands (RollRecovery-v1, nonlinear beam and UVLM): of 1,100 converged attempts 6 % took more
+#: than 10 iterations, and 194 attempts failed after all 25; 10 cut the Newton iterations per
+#: step by 14 % (benchmarks/bench_truth_levers.py)
+SPLIT_AFTER = 10
 
 
 @dataclass
@@ -253,13 +260,14 @@ class NewmarkIntegrator:
 
         ``guess``: a state at t + Δt from an earlier solve of this same step (e.g. the previous
         pass of an aeroelastic coupling iteration) to start Newton from instead of the predictor.
-        A step whose Newton iteration fails is retried as two half steps (recursively, down to
-        Δt/8): Newton's basin shrinks with Δt on very stiff members, and two Newmark half steps
-        are as valid an integration of the same interval.
+        A step whose Newton iteration fails (within :data:`SPLIT_AFTER` iterations while it can
+        still be split) is retried as two half steps (recursively, down to Δt/8, which gets
+        ``max_iterations``): Newton's basin shrinks with Δt on very stiff members, and two
+        Newmark half steps are as valid an integration of the same interval.
         """
         if guess is not None:
             try:
-                return self._step_once(guess)
+                return self._step_once(guess, SPLIT_AFTER)
             except ConvergenceError:
                 pass  # fall back to the predictor
         return self._step_split(self.dt, 0)
@@ -268,7 +276,7 @@ class NewmarkIntegrator:
         saved = self.dt
         try:
             self.dt = dt
-            return self._step_once()
+            return self._step_once(None, SPLIT_AFTER if depth < 3 else None)
         except ConvergenceError:
             if depth >= 3:
                 raise
@@ -277,7 +285,9 @@ class NewmarkIntegrator:
         self._step_split(0.5 * dt, depth + 1)
         return self._step_split(0.5 * dt, depth + 1)
 
-    def _step_once(self, guess: BeamState | None = None) -> BeamState:
+    def _step_once(
+        self, guess: BeamState | None = None, max_iterations: int | None = None
+    ) -> BeamState:
         m = self.model
         h, gam, bn = self.dt, self.gamma, self.beta_n
         old = self.state
@@ -317,7 +327,9 @@ class NewmarkIntegrator:
             pi_old, phi_old = self._momentum_balance_terms(old, self._start_loads[1], pivot)
         history: list[float] = []
         ref = None
-        for it in range(1, self.max_iterations + 1):
+        limit = self.max_iterations if max_iterations is None else min(max_iterations,
+                                                                        self.max_iterations)
+        for it in range(1, limit + 1):
             self._advance_frame(old, st)
             loads = evaluate_loads(self.loads, m.n_nodes, st.time, st)
             r = self.asm.evaluate(st, loads, self._gravity_a(st), factors=(1.0, c1, c2))[:n]
@@ -360,7 +372,7 @@ class NewmarkIntegrator:
                 self.last_report = StepReport(it, res, inc)
                 return st
         raise ConvergenceError(
-            f"Newmark step did not converge at t = {st.time:.6g} in {self.max_iterations} "
+            f"Newmark step did not converge at t = {st.time:.6g} in {limit} "
             f"iterations (last |r| = {history[-1]:.3e})",
             st,
             r.copy(),
