@@ -456,6 +456,22 @@ def test_gathered_newton_matrix_is_the_bsr_conversion():
         assert np.array_equal(a.data, b.data)
 
 
+def test_load_blocks_are_the_block_pattern_lookups():
+    """BeamModel.load_blocks (per-node tables built once) must give, for any loaded nodes, the
+    (node, node) and (rigid, node) block numbers of the block pattern, -1 for clamped nodes."""
+    model, _ = flying_frame()
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        nodes = np.sort(rng.choice(model.n_nodes, size=5, replace=False))
+        nb, rb = model.load_blocks(nodes)
+        b = model._bindex
+        assert nb.tolist() == [model._ids.get((b[n], b[n]), -1) for n in nodes]
+        assert rb.tolist() == [model._ids.get((model._rig, b[n]), -1) for n in nodes]
+    nb, rb = model.load_blocks(np.array([model.clamped[0]]))
+    assert nb.tolist() == [-1] and rb.tolist() == [-1]
+    assert model.load_blocks(np.zeros(0, np.int64))[0].shape == (0,)
+
+
 def test_natural_column_order_gives_the_same_flight(monkeypatch):
     """Reference: the flying frame's pulse response with SuperLU's default column order
     (COLAMD). The natural order of the Newton factorizations must give the same states to

@@ -414,10 +414,16 @@ class BeamModel:
         self._ids = ids
 
     def load_blocks(self, load_nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Block ids (node, node) and (rigid, node) for a list of loaded nodes."""
-        nb = np.array([self._ids.get((self._bindex[n], self._bindex[n]), -1) for n in load_nodes])
-        rb = np.array([self._ids.get((self._rig, self._bindex[n]), -1) for n in load_nodes])
-        return nb.astype(np.int64), rb.astype(np.int64)
+        """Block ids (node, node) and (rigid, node) for a list of loaded nodes (-1: none)."""
+        tables = self.__dict__.get("_load_block_tables")
+        if tables is None:  # per node, built once (asked for at every Newton iterate)
+            b, ids = self._bindex, self._ids
+            tables = (np.array([ids.get((b[n], b[n]), -1) for n in range(self.n_nodes)], np.int64),
+                      np.array([ids.get((self._rig, b[n]), -1) for n in range(self.n_nodes)],
+                               np.int64))  # fmt: skip
+            self.__dict__["_load_block_tables"] = tables
+        nodes = np.asarray(load_nodes, dtype=np.int64)
+        return tables[0][nodes], tables[1][nodes]
 
     def sparse_matrix(self, blocks: np.ndarray, with_rigid: bool) -> sp.csc_matrix:
         """Global matrix from the 6x6 blocks (rigid row/column only if ``with_rigid``).
