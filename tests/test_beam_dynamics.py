@@ -398,17 +398,47 @@ def test_failed_step_is_retried_as_half_steps(monkeypatch):
     ref.run(2)
     real = integ._step_once
 
-    def flaky():
+    def flaky(*args):
         if integ.dt > 0.075:
             from flexgym.structure import ConvergenceError
 
             raise ConvergenceError("forced")
-        return real()
+        return real(*args)
 
     monkeypatch.setattr(integ, "_step_once", flaky)
     integ.step()
     assert np.isclose(integ.state.time, 0.1) and integ.dt == 0.1
     assert np.allclose(integ.state.pos, ref.state.pos, atol=1e-12)
+
+
+def test_an_attempt_that_can_still_be_halved_stops_after_split_after(monkeypatch):
+    """While a step can still be split, its Newton gets SPLIT_AFTER iterations; the last level
+    (Δt/8) gets max_iterations, and a failure there is raised with its full history."""
+    import flexgym.structure.dynamic as dynamic
+    from flexgym.structure import ConvergenceError
+
+    model, ids = wing(4)
+    loads = NodalLoads(model.n_nodes)
+    loads.dead_force[ids[-1]] = [0, 0, 0.01]
+    integ = NewmarkIntegrator(model, 0.1, loads=loads, max_iterations=7)
+    integ.initialize(BeamState.undeformed(model.nodes0))
+    integ.tol = 0.0  # never converges: every attempt runs to its limit
+    monkeypatch.setattr(dynamic, "SPLIT_AFTER", 3)
+    lengths = []
+    real = integ._step_once
+
+    def counted(*args):
+        try:
+            return real(*args)
+        except ConvergenceError as exc:
+            lengths.append((round(integ.dt, 4), len(exc.history)))
+            raise
+
+    monkeypatch.setattr(integ, "_step_once", counted)
+    with pytest.raises(ConvergenceError) as info:
+        integ.step()
+    assert lengths == [(0.1, 3), (0.05, 3), (0.025, 3), (0.0125, 7)]
+    assert len(info.value.history) == 7 and "in 7 iterations" in str(info.value)
 
 
 def test_gathered_newton_matrix_is_the_bsr_conversion():
@@ -426,6 +456,22 @@ def test_gathered_newton_matrix_is_the_bsr_conversion():
         assert np.array_equal(a.data, b.data)
 
 
+def test_load_blocks_are_the_block_pattern_lookups():
+    """BeamModel.load_blocks (per-node tables built once) must give, for any loaded nodes, the
+    (node, node) and (rigid, node) block numbers of the block pattern, -1 for clamped nodes."""
+    model, _ = flying_frame()
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        nodes = np.sort(rng.choice(model.n_nodes, size=5, replace=False))
+        nb, rb = model.load_blocks(nodes)
+        b = model._bindex
+        assert nb.tolist() == [model._ids.get((b[n], b[n]), -1) for n in nodes]
+        assert rb.tolist() == [model._ids.get((model._rig, b[n]), -1) for n in nodes]
+    nb, rb = model.load_blocks(np.array([model.clamped[0]]))
+    assert nb.tolist() == [-1] and rb.tolist() == [-1]
+    assert model.load_blocks(np.zeros(0, np.int64))[0].shape == (0,)
+
+
 def test_natural_column_order_gives_the_same_flight(monkeypatch):
     """Reference: the flying frame's pulse response with SuperLU's default column order
     (COLAMD). The natural order of the Newton factorizations must give the same states to
@@ -434,6 +480,7 @@ def test_natural_column_order_gives_the_same_flight(monkeypatch):
 
     model, tip = flying_frame()
     out = []
+    monkeypatch.setattr(dynamic, "NEWTON_SOLVER", "superlu")
     for order in ("COLAMD", "NATURAL"):
         monkeypatch.setattr(dynamic, "NEWTON_COLUMN_ORDER", order)
         integ = NewmarkIntegrator(model, 0.1, loads=_pulse_loads(model, tip), free_flying=True)
@@ -445,3 +492,73 @@ def test_natural_column_order_gives_the_same_flight(monkeypatch):
         ref = getattr(a, f)
         assert np.abs(getattr(b, f) - ref).max() <= 1e-9 * (1.0 + np.abs(ref).max())
     assert np.abs(b.beta - a.beta).max() <= 1e-9 * (1.0 + np.abs(a.beta).max())
+
+
+def _hale_newton_matrix(with_rigid):
+    """The HALE's Newmark Newton matrix (blocks) at its undeformed shape, Δt = 0.05 s."""
+    from flexgym.aircraft.hale import build_hale
+
+    model = build_hale().model
+    integ = NewmarkIntegrator(model, 0.05, free_flying=with_rigid)
+    h, bn = integ.dt, integ.beta_n
+    st = BeamState.undeformed(model.nodes0)
+    st.beta = np.array([30.0, 0.0, 1.0, 0.1, 0.05, 0.02])  # flying and turning
+    integ.asm.evaluate(st, NodalLoads(model.n_nodes), np.array([0.0, 0.0, 9.81]),
+                       factors=(1.0, integ.gamma / (bn * h), 1.0 / (bn * h * h)))  # fmt: skip
+    return model, integ
+
+
+@pytest.mark.parametrize("with_rigid", [True, False])
+def test_banded_newton_solve_matches_dense_lu(with_rigid):
+    """Reference: LAPACK's dense LU (numpy.linalg.solve) of the same HALE Newton matrix (cond ~
+    3e9 in free flight). The banded solve with the rigid-body border must reach the dense
+    solve's backward error: relative residual within 10x of it (and <= 1e-6), the solutions
+    within 1e-6 relative (cond x round-off)."""
+    model, integ = _hale_newton_matrix(with_rigid)
+    layout = model.banded_layout(integ.asm.blocks, with_rigid)
+    assert layout is not None and (layout.kl, layout.ku) == (17, 17)
+    assert layout.n_border == (6 if with_rigid else 0)
+    a = integ.asm.matrix(with_rigid=with_rigid).toarray()
+    b = np.random.default_rng(0).normal(size=a.shape[0])
+    x = layout.factorize(integ.asm.blocks).solve(b)
+    x_ref = np.linalg.solve(a, b)
+    res, res_ref = (np.abs(a @ y - b).max() / np.abs(b).max() for y in (x, x_ref))
+    assert res <= max(10 * res_ref, 1e-14) and res <= 1e-6
+    assert np.abs(x - x_ref).max() <= 1e-6 * np.abs(x_ref).max()
+
+
+def test_banded_solver_gives_the_same_flight_as_superlu(monkeypatch):
+    """Reference: the flying frame's pulse response with SuperLU's Newton solves. The banded
+    solves must give the same states to 1e-9 relative after 5 s (Newton tolerance 1e-9)."""
+    import flexgym.structure.dynamic as dynamic
+
+    model, tip = flying_frame()
+    out = []
+    for solver in ("superlu", "banded"):
+        monkeypatch.setattr(dynamic, "NEWTON_SOLVER", solver)
+        integ = NewmarkIntegrator(model, 0.1, loads=_pulse_loads(model, tip), free_flying=True)
+        integ.initialize(BeamState.undeformed(model.nodes0))
+        assert (integ._newton_factorization().__class__.__name__ == "BandedFactorization") is (
+            solver == "banded")  # fmt: skip
+        integ.run(50)
+        out.append(integ.state)
+    a, b = out
+    for f in ("pos", "rot", "vel", "rotvel"):
+        ref = getattr(a, f)
+        assert np.abs(getattr(b, f) - ref).max() <= 1e-9 * (1.0 + np.abs(ref).max())
+    assert np.abs(b.beta - a.beta).max() <= 1e-9 * (1.0 + np.abs(a.beta).max())
+
+
+def test_banded_solver_falls_back_and_reports_singular(monkeypatch):
+    """A pattern wider than MAX_BAND_FRACTION of the block is left to SuperLU; a singular
+    matrix raises as SuperLU does (RuntimeError), which Newmark reports as ConvergenceError."""
+    import flexgym.structure.banded as banded
+
+    model, integ = _hale_newton_matrix(True)
+    zero = np.zeros_like(integ.asm.blocks)
+    with pytest.raises(RuntimeError, match="singular"):
+        model.banded_layout(zero, True).factorize(zero)
+    monkeypatch.setattr(banded, "MAX_BAND_FRACTION", 0.01)
+    model.__dict__.pop("_banded_layout")
+    assert model.banded_layout(integ.asm.blocks, True) is None
+    assert integ._newton_factorization().__class__.__name__ == "SuperLU"
