@@ -472,6 +472,13 @@ def test_load_blocks_are_the_block_pattern_lookups():
     assert model.load_blocks(np.zeros(0, np.int64))[0].shape == (0,)
 
 
+def _assert_same_flight(a: BeamState, b: BeamState, rtol: float = 1e-9) -> None:
+    """Two free-flight end states equal to ``rtol`` of each field's scale (Newton's tolerance)."""
+    for f in ("pos", "rot", "vel", "rotvel", "beta"):
+        ref = getattr(a, f)
+        assert np.abs(getattr(b, f) - ref).max() <= rtol * (1.0 + np.abs(ref).max()), f
+
+
 def test_natural_column_order_gives_the_same_flight(monkeypatch):
     """Reference: the flying frame's pulse response with SuperLU's default column order
     (COLAMD). The natural order of the Newton factorizations must give the same states to
@@ -487,11 +494,7 @@ def test_natural_column_order_gives_the_same_flight(monkeypatch):
         integ.initialize(BeamState.undeformed(model.nodes0))
         integ.run(50)
         out.append(integ.state)
-    a, b = out
-    for f in ("pos", "rot", "vel", "rotvel"):
-        ref = getattr(a, f)
-        assert np.abs(getattr(b, f) - ref).max() <= 1e-9 * (1.0 + np.abs(ref).max())
-    assert np.abs(b.beta - a.beta).max() <= 1e-9 * (1.0 + np.abs(a.beta).max())
+    _assert_same_flight(*out)
 
 
 def _hale_newton_matrix(with_rigid):
@@ -542,11 +545,7 @@ def test_banded_solver_gives_the_same_flight_as_superlu(monkeypatch):
             solver == "banded")  # fmt: skip
         integ.run(50)
         out.append(integ.state)
-    a, b = out
-    for f in ("pos", "rot", "vel", "rotvel"):
-        ref = getattr(a, f)
-        assert np.abs(getattr(b, f) - ref).max() <= 1e-9 * (1.0 + np.abs(ref).max())
-    assert np.abs(b.beta - a.beta).max() <= 1e-9 * (1.0 + np.abs(a.beta).max())
+    _assert_same_flight(*out)
 
 
 def test_banded_solver_falls_back_and_reports_singular(monkeypatch):
