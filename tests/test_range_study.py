@@ -13,24 +13,27 @@ import pytest
 from flexgym.envs.base import HELD_OUT_VARIANTS, TRAINING_VARIANTS
 from flexgym.envs.scores import normalized_score
 
-from agents.range_study import OUT, STUDIES, TASK, algorithm_statistics, fly_cells
+from agents.range_study import STUDIES, algorithm_statistics, fly_cells
 
 COARSE = {"structure": "modal", "aero": "linear", "n_elements_semispan": 4,
           "max_episode_steps": 40}  # fmt: skip
 
 
-def test_committed_results_follow_from_their_episodes():
-    if not OUT.exists():
-        pytest.skip("agents/results/range_study.json not produced yet")
-    data = json.loads(OUT.read_text())
+@pytest.mark.parametrize("study", ["roll", "gust"])
+def test_committed_results_follow_from_their_episodes(study):
+    st = STUDIES[study]
+    if not st.out.exists():
+        pytest.skip(f"{st.out.name} not produced yet")
+    data = json.loads(st.out.read_text())
+    assert data["task"] == st.task
     for key, cell in data["cells"].items():
         level, aircraft = key.split("/")
         n = data["episodes_per_aircraft"] * (9 if aircraft == "train" else 8)
         for name, c in cell.items():
             assert len(c["scores"]) == n, (key, name)
-            mean = normalized_score(TASK, level, c["summary"]["mean_return"])
+            mean = normalized_score(st.task, level, c["summary"]["mean_return"])
             assert np.mean(c["scores"]) == pytest.approx(mean, rel=1e-9, abs=1e-9)
-    again = algorithm_statistics(data["cells"])
+    again = algorithm_statistics(data["cells"], st.references, st.algorithms)
     for algo, s in data["statistics"]["algorithms"].items():
         assert again["algorithms"][algo]["iqm_score_all"] == pytest.approx(s["iqm_score_all"])
         assert again["algorithms"][algo]["probability_of_improvement"] == pytest.approx(
@@ -65,9 +68,11 @@ def test_the_pipeline_flies_every_cell_on_its_aircraft(study, monkeypatch):
     assert set(flown) == {task}
 
 
-def test_the_docs_table_is_the_committed_results():
+@pytest.mark.parametrize("study", ["roll", "gust"])
+def test_the_docs_table_is_the_committed_results(study):
     from agents.range_study import doc_block, markdown_table
 
-    if not OUT.exists():
-        pytest.skip("agents/results/range_study.json not produced yet")
-    assert doc_block() == markdown_table(json.loads(OUT.read_text()))
+    st = STUDIES[study]
+    if not st.out.exists():
+        pytest.skip(f"{st.out.name} not produced yet")
+    assert doc_block(marker=st.marker) == markdown_table(json.loads(st.out.read_text()))
