@@ -3,7 +3,8 @@
 For every v1 task and level this flies the open loop and each reference controller of agents/
 (the classical designs of :data:`agents.policies.CLASSICAL` and ``V1_CLASSICAL``; for the roll
 task the LQR family r = 2, 4, 8 of agents/pareto.py as well; for the two gust tasks the LQG,
-robust LQG and MPC without preview of :func:`agents.policies.gust_references`) on the
+robust LQG and MPC without preview of :func:`agents.policies.gust_references`, and for the
+turbulence task also the LQG designed for turbulence, agents/turbulence_lqg.py) on the
 evaluation seeds
 (``EVAL_SEED + i``, disjoint from every design's and every RL run's seeds) at the fast fidelity
 (the v1 default, modal-reduced) through the native vector env, one episode per sub-env, and
@@ -31,11 +32,18 @@ REFERENCES = {
     LATEST["GustLoadAlleviation-Turbulence"]: (GLA_ID, list(CLASSICAL[GLA_ID])),
     LATEST["BankTracking"]: (BANK_ID, list(CLASSICAL[BANK_ID])),
 }
+def turbulence_references() -> dict:
+    """The gust references and the LQG whose weights were searched in turbulence."""
+    from agents import turbulence_lqg
+
+    return {**gust_references(), "lqg-turbulence": turbulence_lqg.design()}
+
+
 #: v1 id -> a builder of its further (model-based) references: name -> controller
 MODEL_BASED = {
     LATEST["RollRecovery"]: lambda: lqr_family((2.0, 4.0, 8.0)),
     LATEST["GustLoadAlleviation"]: gust_references,
-    LATEST["GustLoadAlleviation-Turbulence"]: gust_references,
+    LATEST["GustLoadAlleviation-Turbulence"]: turbulence_references,
 }
 LEVELS = ("easy", "medium", "hard")
 EPISODES = 30
