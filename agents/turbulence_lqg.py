@@ -22,8 +22,13 @@ turbulence's 762 m). The evaluation seeds (EVAL_SEED +
 i, agents.reference_scores) are never flown here.
 
 Writes agents/results/turbulence_lqg.json (the grid's scores and the chosen weights), from
-which :func:`design` builds the controller. Run: ``python -m agents.turbulence_lqg`` (about 5
+which :func:`design` builds the controller. Run: ``python -m agents.turbulence_lqg`` (about 15
 minutes on one core).
+
+``--terms``: why the gust designs lose in turbulence. The mean per-step cost terms of the reward
+(the env's ``reward_terms``: root moments, load factor, pitch, altitude, roll, effort, action
+rate) of the open loop, the gust LQG, the robust LQG and this design, on the first
+``--episodes`` training seeds of each level; writes agents/results/turbulence_reward_terms.json.
 """
 
 from __future__ import annotations
@@ -49,6 +54,11 @@ GRID = {
     "moment_weight": (1.0, 10.0, 100.0),
     "sensor_noise": (0.01, 0.3),
 }
+
+
+def _seed_range(episodes: int) -> list[int]:
+    """The first and last training seed of ``episodes`` episodes."""
+    return [TRAINING_FIRST_SEED, TRAINING_FIRST_SEED + episodes - 1]
 
 
 def design(weights: dict | None = None):
@@ -110,8 +120,7 @@ def search(episodes: int = EPISODES, grid: dict = GRID, refine: bool = True,
         if refine and stage is grid:
             stages.append(refinement(_best(results)["weights"]))
     best = _best(results)
-    seeds = [TRAINING_FIRST_SEED, TRAINING_FIRST_SEED + episodes - 1]
-    return {"task": TASK, "training_seeds": seeds,
+    return {"task": TASK, "training_seeds": _seed_range(episodes),
             "levels": list(LEVELS), "open_loop": open_loop,
             "open_loop_mean_return": float(np.mean([r["mean_return"]
                                                     for r in open_loop.values()])),
@@ -119,8 +128,61 @@ def search(episodes: int = EPISODES, grid: dict = GRID, refine: bool = True,
             "chosen_mean_return": best["mean_return"]}  # fmt: skip
 
 
+TERMS_OUT = RESULTS / "turbulence_reward_terms.json"
+
+
+def reward_terms(controller, level: str, episodes: int, **env_kwargs) -> dict[str, float]:
+    """Mean per-step cost terms of the reward of ``controller`` (None: the open loop) over the
+    training seeds 0 .. episodes - 1 at ``level`` (one env, episodes in turn)."""
+    import copy
+
+    import gymnasium as gym
+
+    env = gym.make(TASK, difficulty=level, **env_kwargs)
+    inner = env.unwrapped
+    total: dict[str, float] = {}
+    steps = 0
+    for seed in range(TRAINING_FIRST_SEED, TRAINING_FIRST_SEED + episodes):
+        obs, _ = env.reset(seed=seed)
+        policy = None if controller is None else copy.deepcopy(controller)
+        if policy is not None:
+            policy.reset()
+        previous = np.zeros(env.action_space.shape)
+        done = False
+        while not done:
+            a = np.zeros(env.action_space.shape) if policy is None else policy(obs)
+            a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)  # what the env flies
+            obs, _, terminated, truncated, _ = env.step(a.astype(np.float32))
+            flown = a.astype(np.float32).astype(float)
+            for k, v in inner.reward_terms(inner.out, flown, previous).items():
+                total[k] = total.get(k, 0.0) + v
+            previous, steps, done = flown, steps + 1, terminated or truncated
+    env.close()
+    return {k: float(v / steps) for k, v in total.items()}
+
+
+def terms_study(episodes: int, **env_kwargs) -> dict:
+    from agents.policies import gust_references
+
+    refs = gust_references()
+    controllers = {"open loop": None, "lqg": refs["lqg"], "lqg-robust": refs["lqg-robust"],
+                   "lqg-turbulence": design()}  # fmt: skip
+    return {"task": TASK, "training_seeds": _seed_range(episodes),
+            "levels": {level: {name: reward_terms(c, level, episodes, **env_kwargs)
+                               for name, c in controllers.items()}
+                       for level in LEVELS}}  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> None:
-    args, prov = episodes_cli(__doc__, EPISODES, argv)
+    def terms_option(ap) -> None:
+        ap.add_argument("--terms", action="store_true",
+                        help="the reward's cost terms of the designs (TERMS_OUT) instead")
+
+    args, prov = episodes_cli(__doc__, EPISODES, argv, terms_option)
+    if args.terms:
+        prov.write_json(TERMS_OUT, terms_study(args.episodes))
+        print(f"wrote {TERMS_OUT}")
+        return
     data = search(args.episodes)
     prov.write_json(OUT, data)
     print(f"chosen {data['chosen']}: mean return {data['chosen_mean_return']:.2f} "

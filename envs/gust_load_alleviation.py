@@ -221,20 +221,26 @@ class GustLoadAlleviationEnv(FlexibleAircraftEnv):
     def _preview(self, out: FlightOutputs) -> np.ndarray:
         return -self.gust_ahead(out)[:, 2] / SCALE_GUST  # upward gust velocity (G is z-down)
 
-    def _reward(self, out: FlightOutputs, action: np.ndarray, previous: np.ndarray) -> float:
+    def reward_terms(
+        self, out: FlightOutputs, action: np.ndarray, previous: np.ndarray
+    ) -> dict[str, float]:
+        """The cost terms of a step's reward (1 - min(1, their sum)), by name: root moments,
+        load factor, pitch, altitude, roll, effort and action rate (the docstring's formula)."""
         t = self.trim_outputs
         dm = (out.root_bending - t.root_bending) / self.moment_scale
         da = action - previous
-        cost = (
-            0.5 * float(dm @ dm)
-            + 0.5 * ((out.load_factor - t.load_factor) / SCALE_N) ** 2
-            + 0.2 * ((out.euler[1] - t.euler[1]) / (5 * DEG)) ** 2
-            + 0.2 * (float(out.position_g[2]) / 2.0) ** 2
-            + 0.2 * (out.euler[0] / (5 * DEG)) ** 2
-            + 0.05 * float(action @ action) / 3
-            + 0.05 * float(da @ da) / 3
-        )
-        return 1.0 - min(1.0, cost)
+        return {
+            "root_moment": 0.5 * float(dm @ dm),
+            "load_factor": 0.5 * ((out.load_factor - t.load_factor) / SCALE_N) ** 2,
+            "pitch": 0.2 * ((out.euler[1] - t.euler[1]) / (5 * DEG)) ** 2,
+            "altitude": 0.2 * (float(out.position_g[2]) / 2.0) ** 2,
+            "roll": 0.2 * (out.euler[0] / (5 * DEG)) ** 2,
+            "effort": 0.05 * float(action @ action) / 3,
+            "rate": 0.05 * float(da @ da) / 3,
+        }
+
+    def _reward(self, out: FlightOutputs, action: np.ndarray, previous: np.ndarray) -> float:
+        return 1.0 - min(1.0, sum(self.reward_terms(out, action, previous).values()))
 
     def _info(self, out: FlightOutputs, reason: str | None) -> dict:
         info = super()._info(out, reason)

@@ -225,11 +225,15 @@ def test_gust_reward_and_observation_follow_the_documented_formulas(cache):
         o = env.sim.outputs_after(env.sim.n)
         a = np.clip(a, -1, 1)
         dm = (o.root_bending - t.root_bending) / m_scale
-        cost = (0.5 * np.sum(dm**2) + 0.5 * ((o.load_factor - t.load_factor) / 0.2) ** 2
-                + 0.2 * ((o.euler[1] - t.euler[1]) / (5 * DEG)) ** 2
-                + 0.2 * (o.position_g[2] / 2.0) ** 2 + 0.2 * (o.euler[0] / (5 * DEG)) ** 2
-                + 0.05 * np.sum(a**2) / 3 + 0.05 * np.sum((a - previous) ** 2) / 3)  # fmt: skip
-        assert reward == pytest.approx(1.0 - min(1.0, cost), abs=1e-12)
+        terms = {"root_moment": 0.5 * np.sum(dm**2),
+                 "load_factor": 0.5 * ((o.load_factor - t.load_factor) / 0.2) ** 2,
+                 "pitch": 0.2 * ((o.euler[1] - t.euler[1]) / (5 * DEG)) ** 2,
+                 "altitude": 0.2 * (o.position_g[2] / 2.0) ** 2,
+                 "roll": 0.2 * (o.euler[0] / (5 * DEG)) ** 2,
+                 "effort": 0.05 * np.sum(a**2) / 3,
+                 "rate": 0.05 * np.sum((a - previous) ** 2) / 3}  # fmt: skip
+        assert reward == pytest.approx(1.0 - min(1.0, sum(terms.values())), abs=1e-12)
+        assert env.reward_terms(o, a, previous) == pytest.approx(terms, rel=1e-12, abs=1e-15)
         # the lidar: the upward gust 5, 10, 20 m ahead of the aircraft along its track
         yaw = o.euler[2]
         ahead = o.position_g + np.outer([5.0, 10.0, 20.0], [np.cos(yaw), np.sin(yaw), 0.0])

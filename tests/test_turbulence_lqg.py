@@ -52,3 +52,26 @@ def test_refinement_brackets_the_best_design():
                                       "sensor_noise": 0.3})  # fmt: skip
     assert grid == {"gust_scale": (254.0, 762.0), "r": (33.3, 100.0, 300.0),
                     "moment_weight": (0.333, 1.0, 3.0), "sensor_noise": (0.1, 0.3, 0.9)}
+
+
+def test_reward_terms_add_up_to_the_episode_reward():
+    """The decomposition's terms, summed, are the cost the env's rewards charged (every step's
+    cost is below the reward's clip at 1 here); the open loop spends no effort."""
+    import gymnasium as gym
+    import numpy as np
+
+    kwargs = {**COARSE, "max_episode_steps": 12}
+    controller = lambda obs: np.array([0.4, -0.3, 0.2])  # noqa: E731
+    controller.reset = lambda: None
+    terms = turbulence_lqg.reward_terms(controller, "medium", 2, **kwargs)
+    env = gym.make(turbulence_lqg.TASK, difficulty="medium", **kwargs)
+    rewards = []
+    for seed in (0, 1):
+        env.reset(seed=seed)
+        for _ in range(12):
+            rewards.append(env.step(np.array([0.4, -0.3, 0.2], np.float32))[1])
+    assert max(rewards) < 1.0 and min(rewards) > 0.0
+    assert sum(terms.values()) == pytest.approx(1.0 - np.mean(rewards), rel=1e-6)
+    assert terms["effort"] == pytest.approx(0.05 * (0.16 + 0.09 + 0.04) / 3, rel=1e-6)
+    open_loop = turbulence_lqg.reward_terms(None, "medium", 1, **kwargs)
+    assert open_loop["effort"] == 0.0 and open_loop["rate"] == 0.0
