@@ -111,10 +111,14 @@ law; the one-gain root-moment and the tuned six-gain gust laws, and the LQG, the
 Kalman filter assumes 0.3 observation units of sensor noise) and the MPC of agents/gust_study.py
 without preview (the default observations), at the weights chosen there on training seeds and
 designed on a model identified at the env's own settings (`agents/results/gust_model_v1.json`);
-the tuned five-gain bank-tracking laws (one per level). In turbulence the gust designs were not
-retuned (they are weighted for discrete gusts): the LQG, the robust LQG and the MPC score below
-the open loop at easy and medium, why not yet investigated, and the robust LQG is the best only
-at hard. The preview designs and the bounds (docs/agents.md) do better on the linear model but
+the tuned five-gain bank-tracking laws (one per level). In turbulence the gust designs, weighted
+for discrete gusts, lose: the LQG and the MPC score below the open loop at easy and medium,
+the robust LQG at easy, since their commands chatter (the LQG's action-rate cost, 0.08-0.10 per step, is
+its largest term at easy, where it also raises the root-moment cost above the open loop's:
+`agents/results/turbulence_reward_terms.json`). The LQG searched in turbulence on training
+seeds (`agents/turbulence_lqg.py`: a 100 m gust filter, r = 300, root-moment weight 300,
+Kalman sensor noise 0.9) is the best reference at every turbulence level.
+The preview designs and the bounds (docs/agents.md) do better on the linear model but
 are not in the table: the default observations have no preview, and a bound is not a controller.
 
 {remark}
