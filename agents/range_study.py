@@ -244,17 +244,24 @@ def doc_block(text: str | None = None, marker: str = "range-study") -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    def task_option(ap) -> None:
-        ap.add_argument("--task", choices=sorted(STUDIES), default="roll")
+    import json
 
-    args, prov = episodes_cli(__doc__, PER_AIRCRAFT, argv, task_option)
+    def options(ap) -> None:
+        ap.add_argument("--task", choices=sorted(STUDIES), default="roll")
+        ap.add_argument("--docs-only", action="store_true",
+                        help="redraw the figure and the docs table from the committed results")
+
+    args, prov = episodes_cli(__doc__, PER_AIRCRAFT, argv, options)
     study = STUDIES[args.task]
-    cells = fly_cells(controllers(study), args.episodes, task=study.task)
-    data = {"task": study.task, "fidelity": "modal-reduced",
-            "episodes_per_aircraft": args.episodes, "cells": cells,
-            "statistics": algorithm_statistics(cells, study.references,
-                                               study.algorithms)}  # fmt: skip
-    prov.write_json(study.out, data)
+    if args.docs_only:
+        data = json.loads(study.out.read_text())
+    else:
+        cells = fly_cells(controllers(study), args.episodes, task=study.task)
+        data = {"task": study.task, "fidelity": "modal-reduced",
+                "episodes_per_aircraft": args.episodes, "cells": cells,
+                "statistics": algorithm_statistics(cells, study.references,
+                                                   study.algorithms)}  # fmt: skip
+        prov.write_json(study.out, data)
     plot(data, study.figure)
     text = DOC.read_text()
     begin, end = _markers(study.marker)
