@@ -269,7 +269,8 @@ def main(argv: list[str] | None = None) -> None:
         head, rest = text.split(begin, 1)
         DOC.write_text(head + begin + "\n" + markdown_table(data) + "\n" + end
                        + rest.split(end, 1)[1])  # fmt: skip
-    print(f"wrote {study.out}, {study.figure} and the table of {DOC.name}")
+    written = "" if args.docs_only else f"{study.out}, "
+    print(f"wrote {written}{study.figure} and the table of {DOC.name}")
 
 
 if __name__ == "__main__":
