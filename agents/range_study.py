@@ -38,7 +38,6 @@ Run: ``python -m agents.range_study [--task gust]`` (roll: about 25 minutes on o
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,9 +46,8 @@ from flexgym.envs.base import HELD_OUT_VARIANTS, TRAINING_VARIANTS
 from flexgym.envs.scores import normalized_score
 
 from agents.batch_eval import episodes_cli, fly_batch, summary
-from agents.classical import GLA_ID, ROLL_ID
-from agents.pareto import lqr_family
-from agents.policies import RLPolicy, classical_policy, gust_references, rl_runs
+from agents.policies import RLPolicy, rl_runs
+from agents.reference_scores import reference_controllers
 from agents.report import iqm_ci
 from agents.study import RESULTS, ROOT
 
@@ -69,23 +67,13 @@ FIGURE = ROOT / "docs" / "figures" / "range_profiles.png"
 TAUS = np.linspace(-1.0, 1.5, 51)
 
 
-def _roll_references() -> dict:
-    return {**lqr_family((2.0, 4.0, 8.0)), "three-gain": classical_policy(ROLL_ID, "three-gain")}
-
-
-def _gust_references() -> dict:
-    laws = {name: classical_policy(GLA_ID, name) for name in ("root-moment", "tuned-feedback")}
-    return {**laws, **gust_references()}
-
-
 @dataclass(frozen=True)
 class Study:
     """One task's range study: its references (the best of them per cell is the bar), the RL
     algorithms (name -> run-name prefix), and where its results, figure and docs table go."""
 
     task: str
-    references: tuple[str, ...]
-    make_references: Callable[[], dict]
+    references: tuple[str, ...]  # names in agents.reference_scores.reference_controllers
     algorithms: dict[str, str]
     out: Path
     figure: Path
@@ -93,9 +81,9 @@ class Study:
 
 
 STUDIES = {
-    "roll": Study(TASK, REFERENCES, _roll_references, ALGORITHMS, OUT, FIGURE, "range-study"),
+    "roll": Study(TASK, REFERENCES, ALGORITHMS, OUT, FIGURE, "range-study"),
     "gust": Study("flexgym/GustLoadAlleviation-v1",
-                  ("root-moment", "tuned-feedback", "lqg", "lqg-robust", "mpc"), _gust_references,
+                  ("root-moment", "tuned-feedback", "lqg", "lqg-robust", "mpc"),
                   {"ppo (whole range)": "ppo_range-modal-reduced",
                    "sac (whole range)": "sac_range-modal-reduced"},
                   RESULTS / "range_study_gust.json",
@@ -104,7 +92,8 @@ STUDIES = {
 
 
 def controllers(study: Study = STUDIES["roll"]) -> dict:
-    out = {"open loop": None, **study.make_references()}
+    refs = reference_controllers(study.task)
+    out = {"open loop": None, **{name: refs[name] for name in study.references}}
     runs = rl_runs(study.task)
     for algo, prefix in study.algorithms.items():
         for name, path in runs.items():

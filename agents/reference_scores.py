@@ -32,6 +32,8 @@ REFERENCES = {
     LATEST["GustLoadAlleviation-Turbulence"]: (GLA_ID, list(CLASSICAL[GLA_ID])),
     LATEST["BankTracking"]: (BANK_ID, list(CLASSICAL[BANK_ID])),
 }
+
+
 def turbulence_references() -> dict:
     """The gust references and the LQG whose weights were searched in turbulence."""
     from agents import turbulence_lqg
@@ -49,12 +51,19 @@ LEVELS = ("easy", "medium", "hard")
 EPISODES = 30
 
 
+def reference_controllers(env_id: str) -> dict:
+    """A v1 task's references: its classical designs and its model-based ones, name -> law."""
+    design_task, names = REFERENCES[env_id]
+    laws = {name: classical_policy(design_task, name) for name in names}
+    laws.update(MODEL_BASED.get(env_id, dict)())
+    return laws
+
+
 def main(argv: list[str] | None = None) -> None:
     args, prov = episodes_cli(__doc__, EPISODES, argv)
     tasks: dict = {}
-    for env_id, (design_task, names) in REFERENCES.items():
-        laws = {name: classical_policy(design_task, name) for name in names}
-        laws.update(MODEL_BASED.get(env_id, dict)())
+    for env_id in REFERENCES:
+        laws = reference_controllers(env_id)
         tasks[env_id] = {}
         for level in LEVELS:
             row = {"open_loop_run": summary(fly_batch(env_id, None, args.episodes,

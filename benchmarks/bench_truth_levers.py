@@ -46,15 +46,11 @@ TASKS = ("flexgym/RollRecovery-v1", "flexgym/GustLoadAlleviation-v1")
 STRUCTURES = ("nonlinear", "modal")
 
 
-#: the levers that ``--only structure`` switches (the rest stay on in both settings)
-STRUCTURE_LEVERS = ("banded", "split")
-
-
-def switches(env, wake_reuse: bool = False, only: tuple[str, ...] | None = None):
+def switches(env, wake_reuse: bool = False, structure_only: bool = False):
     """(on, off): every default lever of issue 23 on / off in this env's simulation; with
     ``wake_reuse`` "on" includes the two opt-in ones (the reuse of the older wake's velocity,
-    the modal Newton restarted from the previous pass); with ``only`` (lever names of
-    STRUCTURE_LEVERS) "off" switches those alone."""
+    the modal Newton restarted from the previous pass); with ``structure_only`` "off" switches
+    only the beam's banded Newton solve and early split (``--only structure``)."""
     import flexgym.aero.uvlm as uvlm_module
     import flexgym.structure.dynamic as dynamic
     from flexgym.coupling.mapping import AeroStructureMap
@@ -65,12 +61,11 @@ def switches(env, wake_reuse: bool = False, only: tuple[str, ...] | None = None)
     order = dynamic.NEWTON_COLUMN_ORDER
     solver = dynamic.NEWTON_SOLVER
     split_after = dynamic.SPLIT_AFTER
-    levers = STRUCTURE_LEVERS if only is None else only
 
     def set_levers(on: bool) -> None:
-        dynamic.NEWTON_SOLVER = solver if on or "banded" not in levers else "superlu"
-        dynamic.SPLIT_AFTER = split_after if on or "split" not in levers else None
-        if only is not None:
+        dynamic.NEWTON_SOLVER = solver if on else "superlu"
+        dynamic.SPLIT_AFTER = split_after if on else None
+        if structure_only:
             return
         amap._is_real = AeroStructureMap._is_real if on else (lambda state: False)
         sim.restart_modal_newton = on and wake_reuse
@@ -105,8 +100,7 @@ def main(argv: list[str] | None = None) -> None:
     for task in TASKS:
         for structure in STRUCTURES:
             env = gym.make(task, structure=structure, aero="nonlinear")
-            on, off = switches(env, args.wake_reuse,
-                               STRUCTURE_LEVERS if args.only == "structure" else None)
+            on, off = switches(env, args.wake_reuse, structure_only=args.only == "structure")
             shape = env.action_space.shape
             rates = {"off": [], "on": []}
             for block in range(2 * args.blocks):

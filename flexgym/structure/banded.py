@@ -8,8 +8,9 @@ and the 6 x 6 Schur complement S = D - C A⁻¹ B closes the border::
     [A  B] [x]   [f]        z = A⁻¹ f,   X = A⁻¹ B,
     [C  D] [y] = [g]   ->   y = S⁻¹ (g - C z),   x = z - X y.
 
-The same solution as a sparse LU to round-off, at a fraction of its cost for these sizes (the
-SuperLU call is dominated by its set-up: 0.57 against ~0.1 ms on the HALE). A block of a
+The same solution as a sparse LU to round-off, at a fraction of its cost for these sizes (HALE,
+factorization and one solve: 0.37 against SuperLU's 0.83 ms in free flight, 0.11 against 0.99 ms
+clamped). A block of a
 structure that is not banded (half-bandwidth above a quarter of its size) is left to SuperLU.
 """
 
@@ -30,7 +31,7 @@ class BandedFactorization:
 
     def __init__(self, layout: BandedLayout, values: np.ndarray) -> None:
         lay = layout
-        ab = np.zeros((2 * lay.kl + lay.ku + 1, lay.n_band))
+        ab = np.zeros((lay.ldab, lay.n_band))
         ab.reshape(-1)[lay.band_target] = values[lay.band_source]
         self._lu, self._piv, info = lapack.dgbtrf(ab, lay.kl, lay.ku, overwrite_ab=1)
         if info > 0:
@@ -84,7 +85,7 @@ class BandedLayout:
         self.kl = int(max(off.max(initial=0), 0))
         self.ku = int(max(-off.min(initial=0), 0))
         self.n_band, self.n_border = nb, n_border
-        ldab = 2 * self.kl + self.ku + 1
+        self.ldab = 2 * self.kl + self.ku + 1
         # LAPACK band storage: A[i, j] at ab[kl + ku + i - j, j] (row-major flat index)
         self.band_target = (self.kl + self.ku + off) * nb + cols[band]
         self.band_source = entries[band]
@@ -97,7 +98,6 @@ class BandedLayout:
                                    2 * nb * nr + (r - nb) * nr + (c - nb)))  # fmt: skip
         self.border_target = target
         self.border_source = entries[~band]
-        self.ldab = ldab
 
     @classmethod
     def for_pattern(cls, csc_layout: tuple | None, n_border: int) -> BandedLayout | None:
