@@ -43,3 +43,22 @@ flexgym/GustLoadAlleviation-v1:
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+
+flexgym/BankTracking-v1:
+  native_vec_env: true
+  # the roll entry's settings on the maneuver task: every level (difficulty "mixed") and the
+  # nine training aircraft; 36 envs x 128 steps = 4608 samples per update (5.8 episodes of 800)
+  env_kwargs: "dict(difficulty='mixed', randomize='train')"
+  n_envs: 36
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
