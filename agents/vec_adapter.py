@@ -7,7 +7,11 @@ finished sub-env is reset in the step that ends it, its last observation goes to
 ``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]`` says whether the time limit
 ended it. :class:`BatchedVecEnv` does that translation, with a masked reset of the finished
 sub-envs (the native env's ``options["reset_mask"]``), so an SB3 algorithm sees exactly what
-it would see from a ``DummyVecEnv`` of the same single envs (tests/test_agents.py).
+it would see from a ``DummyVecEnv`` of the same single envs, info dicts included
+(tests/test_agents.py). It takes flexgym's sub-env info dicts as they are
+(``step_lists``/``reset_lists``) rather than Gymnasium's stacked arrays, which it would only
+split again: stacking and splitting took a fifth of a 36-env step
+(benchmarks/bench_training.py).
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ class BatchedVecEnv(VecEnv):
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
         self._seeds: list[int | None] = [None] * self.num_envs
         self._actions: np.ndarray | None = None
+        # flexgym's native env (not wrapped) hands over one info dict per sub-env
+        self._lists = hasattr(venv, "step_lists") and venv is venv.unwrapped
 
     def reset(self) -> np.ndarray:
         seeds = self._seeds if any(s is not None for s in self._seeds) else None
@@ -39,14 +45,18 @@ class BatchedVecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self) -> VecEnvStepReturn:
-        obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
-        infos = _split_infos(info, self.num_envs)
+        if self._lists:  # the sub-envs' own info dicts, not stacked and split again
+            obs, rewards, terminated, truncated, infos = self.venv.step_lists(self._actions)
+        else:
+            obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
+            infos = _split_infos(info, self.num_envs)
         done = terminated | truncated
         if done.any():
             for i in np.flatnonzero(done):
                 infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-            fresh, _ = self.venv.reset(options={"reset_mask": done})
+            reset = self.venv.reset_lists if self._lists else self.venv.reset
+            fresh, _ = reset(options={"reset_mask": done})
             obs = np.where(done[:, None], fresh, obs)
         return obs, rewards.astype(np.float32), done, infos
 

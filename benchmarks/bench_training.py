@@ -1,15 +1,21 @@
-"""End-to-end PPO training throughput through the native vector env, and where the time goes.
+"""End-to-end PPO training throughput on the v1 roll task, and where the time goes.
 
-PPO (Stable-Baselines3, MLP 64x64, the RollRecovery hyperparameters of
-agents/hyperparams/reduced/ppo.yml except the rollout size) trains on
-``flexgym/RollRecovery-v0`` at ``modal-reduced`` (modal structure, reduced aerodynamics, the
-reference mesh) through :class:`agents.vec_adapter.BatchedVecEnv`: N aircraft stepped in one
-compiled call. Reported per N: env steps per second of the whole ``learn`` call, and the share
-of it spent in the vector env's ``step`` (simulation, the tasks' Python, the masked resets)
-against the rest (SB3's rollout collection, the policy forward passes and the gradient updates).
+PPO (Stable-Baselines3) trains on ``flexgym/RollRecovery-v1`` at ``modal-reduced`` (modal
+structure, reduced aerodynamics) with the shipped whole-range settings
+(agents/hyperparams/v1-range/ppo.yml: every level, the nine training aircraft, 36 sub-envs x
+128 steps, batch 256, 10 epochs, MLP 64x64) through the native batched vector env
+(:class:`agents.vec_adapter.BatchedVecEnv`). Per configuration: env steps per second of the
+whole ``learn`` call, and its shares: the vector env's ``step`` (simulation and the tasks'
+Python), PPO's gradient updates (``PPO.train``), and the rest (rollout collection: policy
+forward passes, the buffer, VecNormalize, VecMonitor). Also the vector env alone (random
+actions, no learner) at each sub-env count: the bound the learner's share leaves.
+
+Rows: torch threads 1 and 2 at the shipped 36 sub-envs, then the sub-env count (72, 144;
+n_steps scaled to keep 4608 samples an update, so the updates cost the same) at the better.
 
 Writes benchmarks/results/training.json. Run:
-``python benchmarks/bench_training.py [--envs 16 64 256] [--steps 32768]``.
+``python benchmarks/bench_training.py [--steps 36864]`` (about 3 minutes on 2 cores; the
+machine must be otherwise idle for the numbers to mean anything: the load average is recorded).
 """
 
 from __future__ import annotations
@@ -21,79 +27,135 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's flexgym
 
-import gymnasium as gym  # noqa: E402
-
 import flexgym  # noqa: E402, F401
 from flexgym import provenance  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "training.json"
-ENV_ID = "flexgym/RollRecovery-v0"
+ENV_ID = "flexgym/RollRecovery-v1"
+CONFIG = Path(__file__).resolve().parents[1] / "agents" / "hyperparams" / "v1-range" / "ppo.yml"
+SAMPLES_PER_UPDATE = 4608  # the shipped 36 x 128
+TARGET = 5000
 
 
-def measure(n_envs: int, steps: int, torch_threads: int) -> dict:
-    import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
+def native_env(n_envs: int):
+    import gymnasium as gym
 
+    from agents.fidelities import fidelity_kwargs
+    from agents.train import load_hyperparams, parse_hyperparams
     from agents.vec_adapter import BatchedVecEnv
 
-    torch.set_num_threads(torch_threads)
-    native = gym.make_vec(ENV_ID, num_envs=n_envs, vectorization_mode="vector_entry_point",
-                          structure="modal", aero="reduced")  # fmt: skip
-    venv = BatchedVecEnv(native)
-    in_env = [0.0]
-    inner = venv.step_wait
+    hp = parse_hyperparams(load_hyperparams("ppo", ENV_ID, CONFIG))
+    kwargs = {**fidelity_kwargs("modal-reduced"), **hp["env_kwargs"]}
+    venv = BatchedVecEnv(gym.make_vec(ENV_ID, num_envs=n_envs,
+                                      vectorization_mode="vector_entry_point", **kwargs))
+    return venv, hp
 
-    def timed():
+
+def env_alone(n_envs: int, vector_steps: int = 300) -> float:
+    """Env steps/s of the vector env alone under uniform random actions (its resets included)."""
+    import numpy as np
+
+    venv, _ = native_env(n_envs)
+    venv.seed(0)
+    venv.reset()
+    actions = np.random.default_rng(0).uniform(-1, 1, (vector_steps + 30, n_envs, 3))
+    for a in actions[:30]:  # warm-up
+        venv.step_async(a)
+        venv.step_wait()
+    t0 = time.perf_counter()
+    for a in actions[30:]:
+        venv.step_async(a)
+        venv.step_wait()
+    rate = vector_steps * n_envs / (time.perf_counter() - t0)
+    venv.close()
+    return rate
+
+
+def measure(n_envs: int, torch_threads: int, steps: int) -> dict:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    torch.set_num_threads(torch_threads)
+    venv, hp = native_env(n_envs)
+    timers = {"env": 0.0, "train": 0.0}
+    step_wait = venv.step_wait
+
+    def timed_step():
         t0 = time.perf_counter()
         try:
-            return inner()
+            return step_wait()
         finally:
-            in_env[0] += time.perf_counter() - t0
+            timers["env"] += time.perf_counter() - t0
 
-    venv.step_wait = timed
-    env = VecNormalize(venv, norm_obs=True, norm_reward=True)
-    n_steps = max(8, 4096 // n_envs)  # about 4k samples per update whatever N
-    model = PPO("MlpPolicy", env, n_steps=n_steps, batch_size=256, n_epochs=10, gamma=0.99,
-                gae_lambda=0.95, learning_rate=3e-4, clip_range=0.2, seed=0, verbose=0,
-                policy_kwargs=dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64])),
-                device="cpu")  # fmt: skip
-    model.learn(n_steps * n_envs)  # warm-up: kernels, first update
-    in_env[0] = 0.0
+    venv.step_wait = timed_step
+    env = VecNormalize(VecMonitor(venv), **hp["normalize"])
+    algo = dict(hp["algo_kwargs"], n_steps=SAMPLES_PER_UPDATE // n_envs)
+    model = PPO(hp["policy"], env, seed=0, verbose=0, device="cpu", **algo)
+    train = model.train
+
+    def timed_train():
+        t0 = time.perf_counter()
+        try:
+            return train()
+        finally:
+            timers["train"] += time.perf_counter() - t0
+
+    model.train = timed_train
+    model.learn(SAMPLES_PER_UPDATE)  # warm-up: kernels, first update
+    timers.update(env=0.0, train=0.0)
+    start = model.num_timesteps
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     wall = time.perf_counter() - t0
-    done = int(model.num_timesteps) - n_steps * n_envs  # learn runs whole rollouts
+    done = int(model.num_timesteps - start)  # learn runs whole rollouts
     env.close()
     return {
         "n_envs": n_envs,
-        "n_steps_per_env": n_steps,
+        "n_steps_per_env": algo["n_steps"],
         "torch_threads": torch_threads,
         "env_steps": done,
         "wall_s": wall,
         "env_steps_per_s": done / wall,
-        "share_in_env_step": in_env[0] / wall,
-        "share_in_sb3": 1.0 - in_env[0] / wall,
+        "share_env_step": timers["env"] / wall,
+        "share_ppo_update": timers["train"] / wall,
+        "share_rollout_rest": 1.0 - (timers["env"] + timers["train"]) / wall,
     }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--envs", type=int, nargs="*", default=[16, 64, 256])
-    ap.add_argument("--steps", type=int, default=32768)
-    ap.add_argument("--torch-threads", type=int, default=1)
+    ap.add_argument("--steps", type=int, default=8 * SAMPLES_PER_UPDATE)
     provenance.add_dirty_option(ap)
     args = ap.parse_args()
     prov = provenance.start(Path(__file__).resolve().parents[1], args.allow_dirty)
     rows = []
-    for n in args.envs:
-        row = measure(n, args.steps, args.torch_threads)
+
+    def run(n: int, threads: int) -> dict:
+        row = measure(n, threads, args.steps)
         rows.append(row)
-        print(f"N = {n:4d}: {row['env_steps_per_s']:8.0f} env steps/s, "
-              f"{100 * row['share_in_env_step']:4.1f} % in the env step", flush=True)  # fmt: skip
+        print(f"N = {n:4d}, torch threads {threads}: {row['env_steps_per_s']:6.0f} env steps/s "
+              f"(env step {100 * row['share_env_step']:4.1f} %, PPO update "
+              f"{100 * row['share_ppo_update']:4.1f} %)", flush=True)  # fmt: skip
+        return row
+
+    for threads in (1, 2):
+        run(36, threads)
+    best = max(rows, key=lambda r: r["env_steps_per_s"])
+    for n in (72, 144):
+        run(n, best["torch_threads"])
+    alone = {}
+    for n in (36, 72, 144):
+        alone[str(n)] = env_alone(n)
+        print(f"N = {n:4d}: the vector env alone {alone[str(n)]:6.0f} env steps/s", flush=True)
+    shipped = next(r for r in rows if r["n_envs"] == 36
+                   and r["torch_threads"] == best["torch_threads"])  # fmt: skip
     OUT.parent.mkdir(parents=True, exist_ok=True)
     prov.write_json(OUT, {"env_id": ENV_ID, "fidelity": "modal-reduced", "algorithm": "PPO",
-                          "target_env_steps_per_s": 5000, "runs": rows})  # fmt: skip
+                          "config": str(CONFIG.relative_to(CONFIG.parents[3])),
+                          "target_env_steps_per_s": TARGET, "runs": rows,
+                          "env_alone_steps_per_s": alone,
+                          "best_at_shipped_settings": shipped})  # fmt: skip
     print(f"wrote {OUT}")
 
 

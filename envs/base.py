@@ -362,10 +362,14 @@ class FlexibleAircraftEnv(gym.Env):
         self._advance_actuators(action)
         return self._sim_inputs()
 
-    def record_sim_step(self, out: FlightOutputs | None, error: str | None = None) -> bool:
+    def record_sim_step(
+        self, out: FlightOutputs | None, error: str | None = None, checked: bool = False
+    ) -> bool:
         """Take one simulation step's outputs (or its solver error); True: the agent step ends
-        here (solver failure or departure)."""
-        if error is None and not np.all(np.isfinite(out.as_row())):
+        here (solver failure or departure). ``checked``: the outputs are known finite (the
+        batched simulation checks its rows and reports a non-finite one as a failure), which
+        spares the check here (building the row costs as much as a reduced-order step)."""
+        if error is None and not checked and not np.all(np.isfinite(out.as_row())):
             error = "non-finite flight outputs"
         if error is not None:
             self._reason, self._error = "solver_failure", error

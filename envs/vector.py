@@ -119,6 +119,21 @@ class FlexibleAircraftVectorEnv(VectorEnv):
 
     # ---- Gymnasium VectorEnv API ----------------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        obs, infos = self.reset_lists(seed=seed, options=options)
+        return obs, self._stacked(infos)
+
+    def step(self, actions):
+        resetting = self._autoreset.copy()
+        obs, rewards, terminated, truncated, infos = self.step_lists(actions)
+        # the reset infos first, as SyncVectorEnv adds them (the first value of a key sets its
+        # array's dtype)
+        order = np.r_[np.flatnonzero(resetting), np.flatnonzero(~resetting)]
+        return obs, rewards, terminated, truncated, self._stacked(infos, order)
+
+    # ---- the same with one info dict per sub-env (SB3's form: agents.vec_adapter) --------------
+    def reset_lists(self, *, seed=None, options: dict | None = None):
+        """:meth:`reset` with the infos as a list of the sub-envs' own dicts ({} where not
+        reset): what SB3 takes, without stacking them into arrays and splitting them again."""
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -136,14 +151,15 @@ class FlexibleAircraftVectorEnv(VectorEnv):
                   and mask.shape == (self.num_envs,) and mask.any()):  # fmt: skip
             raise ValueError(f"options['reset_mask'] must be a boolean array of shape "
                              f"({self.num_envs},) with a True value, got {mask!r}")  # fmt: skip
-        infos: dict = {}
+        infos: list[dict] = [{} for _ in range(self.num_envs)]
         for i in np.flatnonzero(mask):
-            self._obs[i], info = self.envs[i].reset(seed=seeds[i], options=options or None)
-            infos = self._add_info(infos, info, i)
+            self._obs[i], infos[i] = self.envs[i].reset(seed=seeds[i], options=options or None)
         self._autoreset[mask] = False
         return self._obs.copy(), infos
 
-    def step(self, actions):
+    def step_lists(self, actions):
+        """:meth:`step` with the infos as a list of the sub-envs' own dicts (see
+        :meth:`reset_lists`): a sub-env reset by the autoreset gives its reset info."""
         actions = np.asarray(actions)
         if actions.shape != self.action_space.shape:
             raise ValueError(f"actions must have shape {self.action_space.shape}, got "
@@ -154,10 +170,9 @@ class FlexibleAircraftVectorEnv(VectorEnv):
         acts = {i: self.envs[i].begin_step(actions[i]) for i in np.flatnonzero(stepping)}
         rewards = np.zeros(n)
         terminated, truncated = np.zeros(n, bool), np.zeros(n, bool)
-        infos: dict = {}
+        infos: list[dict] = [{} for _ in range(n)]
         for i in np.flatnonzero(self._autoreset):
-            self._obs[i], info = self.envs[i].reset()
-            infos = self._add_info(infos, info, i)
+            self._obs[i], infos[i] = self.envs[i].reset()
         running = stepping.copy()
         for _ in range(self.action_repeat):
             if not running.any():
@@ -165,12 +180,20 @@ class FlexibleAircraftVectorEnv(VectorEnv):
             self._sim_step(running, acts)
         for i in np.flatnonzero(stepping):
             env = self.envs[i]
-            self._obs[i], rewards[i], terminated[i], truncated[i], info = env.end_step(acts[i])
+            self._obs[i], rewards[i], terminated[i], truncated[i], infos[i] = env.end_step(acts[i])
             if self.max_episode_steps is not None and env.steps >= self.max_episode_steps:
                 truncated[i] = True  # gym.make's TimeLimit
-            infos = self._add_info(infos, info, i)
         self._autoreset = terminated | truncated
         return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def _stacked(self, infos: list[dict], order=None) -> dict:
+        """Gymnasium's dict of arrays with ``_key`` masks, the sub-envs added in ``order``
+        (default: by index); a sub-env with an empty dict has none of the keys."""
+        out: dict = {}
+        for i in range(len(infos)) if order is None else order:
+            if infos[i]:
+                out = self._add_info(out, infos[i], int(i))
+        return out
 
     def _sim_step(self, running: np.ndarray, acts: dict) -> None:
         """One simulation step of the ``running`` sub-envs (their actuators, then each batch)."""
@@ -196,7 +219,8 @@ class FlexibleAircraftVectorEnv(VectorEnv):
                 if b.diverged[j]:  # the single env's message for the same failure
                     done = self.envs[i].record_sim_step(None, f"ConvergenceError: {b.failures[j]}")
                 else:
-                    done = self.envs[i].record_sim_step(outputs_from_row(b.rows[j]))
+                    # the batch reports a non-finite row as a failure (above)
+                    done = self.envs[i].record_sim_step(outputs_from_row(b.rows[j]), checked=True)
                 if done:
                     running[i] = False
 

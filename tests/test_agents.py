@@ -387,7 +387,11 @@ def test_the_batched_vec_env_is_what_sb3_sees_from_single_envs(tmp_path):
                                            rtol=1e-6, atol=1e-6)  # fmt: skip
                 assert a1["TimeLimit.truncated"] == a2["TimeLimit.truncated"]
                 ends["truncated" if a2["TimeLimit.truncated"] else "terminated"] += 1
-            assert a1["termination"] == a2["termination"]
+            # every info key the single env gives, with its value (the native env hands over
+            # the sub-envs' own dicts)
+            assert set(a1) == set(a2), (k, set(a1) ^ set(a2))
+            for key in set(a2) - {"terminal_observation"}:
+                assert str(a1[key]) == str(a2[key]), (k, key, a1[key], a2[key])
     assert ends["terminated"] > 0 and ends["truncated"] > 0, ends
 
 

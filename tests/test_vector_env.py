@@ -126,3 +126,22 @@ def test_vector_env_step_before_reset_is_refused(cache):
                        vectorization_mode="vector_entry_point", cache_dir=cache, **KW)  # fmt: skip
     with pytest.raises(gym.error.ResetNeeded, match=r"step\(\) before reset\(\)"):
         env.step(np.zeros((2, 3), np.float32))
+
+
+def test_a_non_finite_member_ends_its_episode_as_a_solver_failure(cache):
+    """The sub-envs take the batch's rows without checking them again (the batch reports a
+    non-finite row as a failure): a member whose state turns NaN ends its episode with
+    termination "solver_failure" and the error in its info, the other sub-envs fly on, and
+    nothing raises into the caller."""
+    kw = dict(KW, cache_dir=cache, difficulty="medium")
+    env = gym.make_vec("flexgym/RollRecovery-v1", num_envs=N,
+                       vectorization_mode="vector_entry_point", **kw)  # fmt: skip
+    env.reset(seed=0)
+    # a NaN position: the dynamics do not read it (no convergence failure), the row does
+    env.unwrapped.batches[0].position[1] = np.nan  # member 1 of the one batch = sub-env 1
+    obs, reward, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+    assert terminated.tolist() == [False, True, False]
+    assert info["termination"][1] == "solver_failure"
+    assert "non-finite" in info["error"][1] and info["_error"].tolist() == [False, True, False]
+    assert np.isfinite(obs).all() and np.isfinite(reward).all()
+    env.close()
