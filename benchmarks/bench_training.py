@@ -10,8 +10,9 @@ Python), PPO's gradient updates (``PPO.train``), and the rest (rollout collectio
 forward passes, the buffer, VecNormalize, VecMonitor). Also the vector env alone (random
 actions, no learner) at each sub-env count: the bound the learner's share leaves.
 
-Rows: torch threads 1 and 2 at the shipped 36 sub-envs, then the sub-env count (72, 144;
-n_steps scaled to keep 4608 samples an update, so the updates cost the same) at the better.
+Rows: the info path of before (Gymnasium's stacked arrays, split again into SB3's dicts) against
+the sub-envs' own dicts, and torch threads 1 and 2, at the shipped 36 sub-envs; then the sub-env
+count (72, 144; n_steps scaled to keep 4608 samples an update, so the updates cost the same).
 
 Writes benchmarks/results/training.json. Run:
 ``python benchmarks/bench_training.py [--steps 36864]`` (about 3 minutes on 2 cores; the
@@ -37,7 +38,7 @@ SAMPLES_PER_UPDATE = 4608  # the shipped 36 x 128
 TARGET = 5000
 
 
-def native_env(n_envs: int):
+def native_env(n_envs: int, stacked: bool = False):
     import gymnasium as gym
 
     from agents.fidelities import fidelity_kwargs
@@ -48,14 +49,15 @@ def native_env(n_envs: int):
     kwargs = {**fidelity_kwargs("modal-reduced"), **hp["env_kwargs"]}
     venv = BatchedVecEnv(gym.make_vec(ENV_ID, num_envs=n_envs,
                                       vectorization_mode="vector_entry_point", **kwargs))
+    venv._lists = not stacked  # stacked: Gymnasium's info arrays, split again (the old path)
     return venv, hp
 
 
-def env_alone(n_envs: int, vector_steps: int = 300) -> float:
+def env_alone(n_envs: int, stacked: bool = False, vector_steps: int = 300) -> float:
     """Env steps/s of the vector env alone under uniform random actions (its resets included)."""
     import numpy as np
 
-    venv, _ = native_env(n_envs)
+    venv, _ = native_env(n_envs, stacked)
     venv.seed(0)
     venv.reset()
     actions = np.random.default_rng(0).uniform(-1, 1, (vector_steps + 30, n_envs, 3))
@@ -71,13 +73,13 @@ def env_alone(n_envs: int, vector_steps: int = 300) -> float:
     return rate
 
 
-def measure(n_envs: int, torch_threads: int, steps: int) -> dict:
+def measure(n_envs: int, torch_threads: int, steps: int, stacked: bool = False) -> dict:
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     torch.set_num_threads(torch_threads)
-    venv, hp = native_env(n_envs)
+    venv, hp = native_env(n_envs, stacked)
     timers = {"env": 0.0, "train": 0.0}
     step_wait = venv.step_wait
 
@@ -114,6 +116,7 @@ def measure(n_envs: int, torch_threads: int, steps: int) -> dict:
         "n_envs": n_envs,
         "n_steps_per_env": algo["n_steps"],
         "torch_threads": torch_threads,
+        "infos": "stacked and split" if stacked else "per sub-env",
         "env_steps": done,
         "wall_s": wall,
         "env_steps_per_s": done / wall,
@@ -131,24 +134,27 @@ def main() -> None:
     prov = provenance.start(Path(__file__).resolve().parents[1], args.allow_dirty)
     rows = []
 
-    def run(n: int, threads: int) -> dict:
-        row = measure(n, threads, args.steps)
+    def run(n: int, threads: int, stacked: bool = False) -> dict:
+        row = measure(n, threads, args.steps, stacked)
         rows.append(row)
-        print(f"N = {n:4d}, torch threads {threads}: {row['env_steps_per_s']:6.0f} env steps/s "
+        print(f"N = {n:4d}, torch threads {threads}, infos {row['infos']}: "
+              f"{row['env_steps_per_s']:6.0f} env steps/s "
               f"(env step {100 * row['share_env_step']:4.1f} %, PPO update "
               f"{100 * row['share_ppo_update']:4.1f} %)", flush=True)  # fmt: skip
         return row
 
+    run(36, 1, stacked=True)  # the info path before (A/B of that lever)
     for threads in (1, 2):
         run(36, threads)
-    best = max(rows, key=lambda r: r["env_steps_per_s"])
+    best = max(rows[1:], key=lambda r: r["env_steps_per_s"])
     for n in (72, 144):
         run(n, best["torch_threads"])
     alone = {}
     for n in (36, 72, 144):
         alone[str(n)] = env_alone(n)
         print(f"N = {n:4d}: the vector env alone {alone[str(n)]:6.0f} env steps/s", flush=True)
-    shipped = next(r for r in rows if r["n_envs"] == 36
+    alone["36, infos stacked and split"] = env_alone(36, stacked=True)
+    shipped = next(r for r in rows[1:] if r["n_envs"] == 36
                    and r["torch_threads"] == best["torch_threads"])  # fmt: skip
     OUT.parent.mkdir(parents=True, exist_ok=True)
     prov.write_json(OUT, {"env_id": ENV_ID, "fidelity": "modal-reduced", "algorithm": "PPO",
