@@ -1,5 +1,6 @@
-"""A v1 task over its whole range (``--task roll``, the default, or ``gust``): RL agents trained
-on every level and aircraft against the references, in distribution and on the held-out aircraft.
+"""A v1 task over its whole range (``--task roll``, the default, ``gust`` or ``bank``): RL agents
+trained on every level and aircraft against the references, in distribution and on the held-out
+aircraft.
 
 Roll (RollRecovery-v1):
 
@@ -19,6 +20,12 @@ output feedback (agents.classical); the LQG, robust LQG and MPC without preview 
 task's settings (agents.policies.gust_references); PPO and SAC over every level and the nine
 training aircraft (agents/hyperparams/v1-range, 5 seeds each), where shipped.
 
+Bank (BankTracking-v1, the maneuver task): the open loop; the two tuned bank-tracking laws
+(agents.classical: the medium and the hard design); PPO trained at the medium level on the
+nominal aircraft (agents/hyperparams/v1); PPO, SAC and PPO with a 4-frame stack over every level
+and the nine training aircraft (agents/hyperparams/v1-range, v1-range-memory; 5 seeds each),
+where shipped.
+
 Cells: each level (easy, medium, hard) x the aircraft set: ``train`` (the nine training
 variants) and ``test`` (the eight held-out ones, each beyond its training range); sub-env i flies
 variant i mod (number of variants), so 4 episodes per aircraft (36 and 32 episodes a cell).
@@ -32,8 +39,9 @@ fraction of episodes scoring above τ), computed here because rliable.library do
 next to pandas 3 (agents/report.py says why).
 
 Writes agents/results/range_study.json and docs/figures/range_profiles.png (gust:
-range_study_gust.json, range_profiles_gust.png) and the docs table between the study's markers.
-Run: ``python -m agents.range_study [--task gust]`` (roll: about 25 minutes on one core).
+range_study_gust.json, range_profiles_gust.png; bank: range_study_bank.json,
+range_profiles_bank.png) and the docs table between the study's markers.
+Run: ``python -m agents.range_study [--task gust|bank]`` (roll: about 25 minutes on one core).
 """
 
 from __future__ import annotations
@@ -88,6 +96,13 @@ STUDIES = {
                    "sac (whole range)": "sac_range-modal-reduced"},
                   RESULTS / "range_study_gust.json",
                   ROOT / "docs" / "figures" / "range_profiles_gust.png", "range-study-gust"),
+    "bank": Study("flexgym/BankTracking-v1", ("tuned-feedback", "tuned-feedback-hard"),
+                  {"ppo (medium, nominal)": "ppo-modal-reduced",
+                   "ppo (whole range)": "ppo_range-modal-reduced",
+                   "sac (whole range)": "sac_range-modal-reduced",
+                   "ppo with memory (whole range)": "ppo_range-memory-modal-reduced"},
+                  RESULTS / "range_study_bank.json",
+                  ROOT / "docs" / "figures" / "range_profiles_bank.png", "range-study-bank"),
 }  # fmt: skip
 
 
