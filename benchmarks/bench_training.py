@@ -13,9 +13,10 @@ actions, no learner) at each sub-env count: the bound the learner's share leaves
 Rows: the info path of before (Gymnasium's stacked arrays, split again into SB3's dicts) against
 the sub-envs' own dicts, and torch threads 1 and 2, at the shipped 36 sub-envs; then the sub-env
 count (72, 144; n_steps scaled to keep 4608 samples an update, so the updates cost the same).
+Each row's median over the rounds is reported, with every round's rate.
 
 Writes benchmarks/results/training.json. Run:
-``python benchmarks/bench_training.py [--steps 36864]`` (about 3 minutes on 2 cores; the
+``python benchmarks/bench_training.py [--steps 36864] [--repeats 3]`` (about 3 minutes a round; the
 machine must be otherwise idle for the numbers to mean anything: the load average is recorded).
 """
 
@@ -27,6 +28,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's flexgym
+
+import numpy as np  # noqa: E402
 
 import flexgym  # noqa: E402, F401
 from flexgym import provenance  # noqa: E402
@@ -55,8 +58,6 @@ def native_env(n_envs: int, stacked: bool = False):
 
 def env_alone(n_envs: int, stacked: bool = False, vector_steps: int = 300) -> float:
     """Env steps/s of the vector env alone under uniform random actions (its resets included)."""
-    import numpy as np
-
     venv, _ = native_env(n_envs, stacked)
     venv.seed(0)
     venv.reset()
@@ -126,42 +127,52 @@ def measure(n_envs: int, torch_threads: int, steps: int, stacked: bool = False) 
     }
 
 
+#: (sub-envs, torch threads, infos stacked and split) of each row
+ROWS = ((36, 1, True), (36, 1, False), (36, 2, False), (72, 1, False), (144, 1, False))
+ALONE = ((36, True), (36, False), (72, False), (144, False))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=8 * SAMPLES_PER_UPDATE)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="rounds over all rows, interleaved (the shared cores' speed drifts)")
     provenance.add_dirty_option(ap)
     args = ap.parse_args()
     prov = provenance.start(Path(__file__).resolve().parents[1], args.allow_dirty)
-    rows = []
+    runs: dict[tuple, list[dict]] = {row: [] for row in ROWS}
+    alone: dict[tuple, list[float]] = {row: [] for row in ALONE}
+    for k in range(args.repeats):
+        for n, threads, stacked in ROWS:
+            row = measure(n, threads, args.steps, stacked)
+            runs[(n, threads, stacked)].append(row)
+            print(f"round {k}: N = {n:4d}, torch threads {threads}, infos {row['infos']}: "
+                  f"{row['env_steps_per_s']:6.0f} env steps/s (env step "
+                  f"{100 * row['share_env_step']:4.1f} %, PPO update "
+                  f"{100 * row['share_ppo_update']:4.1f} %)", flush=True)  # fmt: skip
+        for n, stacked in ALONE:
+            alone[(n, stacked)].append(env_alone(n, stacked))
+            print(f"round {k}: N = {n:4d}, the vector env alone{' (stacked)' if stacked else ''}:"
+                  f" {alone[(n, stacked)][-1]:6.0f} env steps/s", flush=True)  # fmt: skip
 
-    def run(n: int, threads: int, stacked: bool = False) -> dict:
-        row = measure(n, threads, args.steps, stacked)
-        rows.append(row)
-        print(f"N = {n:4d}, torch threads {threads}, infos {row['infos']}: "
-              f"{row['env_steps_per_s']:6.0f} env steps/s "
-              f"(env step {100 * row['share_env_step']:4.1f} %, PPO update "
-              f"{100 * row['share_ppo_update']:4.1f} %)", flush=True)  # fmt: skip
-        return row
+    def median_row(rows: list[dict]) -> dict:
+        rates = [r["env_steps_per_s"] for r in rows]
+        mid = sorted(rows, key=lambda r: r["env_steps_per_s"])[len(rows) // 2]
+        return {**mid, "env_steps_per_s_rounds": rates}
 
-    run(36, 1, stacked=True)  # the info path before (A/B of that lever)
-    for threads in (1, 2):
-        run(36, threads)
-    best = max(rows[1:], key=lambda r: r["env_steps_per_s"])
-    for n in (72, 144):
-        run(n, best["torch_threads"])
-    alone = {}
-    for n in (36, 72, 144):
-        alone[str(n)] = env_alone(n)
-        print(f"N = {n:4d}: the vector env alone {alone[str(n)]:6.0f} env steps/s", flush=True)
-    alone["36, infos stacked and split"] = env_alone(36, stacked=True)
-    shipped = next(r for r in rows[1:] if r["n_envs"] == 36
-                   and r["torch_threads"] == best["torch_threads"])  # fmt: skip
+    table = [median_row(rows) for rows in runs.values()]
+    env_only = [{"n_envs": n, "infos": "stacked and split" if stacked else "per sub-env",
+                 "env_steps_per_s": float(np.median(v)), "rounds": v}
+                for (n, stacked), v in alone.items()]  # fmt: skip
     OUT.parent.mkdir(parents=True, exist_ok=True)
     prov.write_json(OUT, {"env_id": ENV_ID, "fidelity": "modal-reduced", "algorithm": "PPO",
                           "config": str(CONFIG.relative_to(CONFIG.parents[3])),
-                          "target_env_steps_per_s": TARGET, "runs": rows,
-                          "env_alone_steps_per_s": alone,
-                          "best_at_shipped_settings": shipped})  # fmt: skip
+                          "target_env_steps_per_s": TARGET, "repeats": args.repeats,
+                          "runs": table, "env_alone": env_only,
+                          "shipped": table[1]})  # fmt: skip
+    for r in table:
+        print(f"median: N = {r['n_envs']:4d}, torch threads {r['torch_threads']}, infos "
+              f"{r['infos']}: {r['env_steps_per_s']:6.0f} env steps/s")  # fmt: skip
     print(f"wrote {OUT}")
 
 
