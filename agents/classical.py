@@ -381,6 +381,49 @@ def tune_bank_tracking_law(
     return bank_tracking_law(best["gains"], info=info)
 
 
+#: the bank LQR's observations: ξ = (φ, p, r, β, aileron_{k−1}, rudder_{k−1}) as in the roll
+#: task, the bank command φ_c, then ΔV and Δθ for the elevator loop
+BANK_LQR_OBS = (0, 2, 4, 5, 10, 11, 15, 7, 1)
+
+
+def bank_lqr(a, b, q, r: float, elevator: tuple[float, float]) -> LinearFeedback:
+    """Bank-command tracking by LQR on the identified lateral model ξ_{k+1} = A ξ_k + B u_k of
+    :func:`identify_lateral_model` (the roll task's, whose first six observations the bank task
+    shares): u = u_ss φ_c − K (ξ − ξ_ss φ_c), K = dlqr(A, B, Q, r·I), where (ξ_ss, u_ss) is
+    the model's steady bank per unit command (φ = 1, ξ = A ξ + B u, previous command = u;
+    on the shipped model a steady turn at 6.4 deg/s of yaw rate per 20 deg of bank, as
+    g tan φ / V gives 6.8, held by rudder into the turn). The elevator loop is the tuned bank
+    law's (``elevator`` = (k_V, k_θ) of :func:`bank_tracking_law`): the lateral model has no
+    airspeed or pitch. Observation units throughout."""
+    import control
+
+    a, b, q = np.asarray(a, float), np.asarray(b, float), np.asarray(q, float)
+    n, m = b.shape
+    # [A − I, B; e_φ, 0; (0 | I on the previous commands), −I] [ξ; u] = [0; 1; 0]
+    lhs = np.zeros((n + 1 + m, n + m))
+    lhs[:n, :n], lhs[:n, n:] = a - np.eye(n), b
+    lhs[n, 0] = 1.0
+    lhs[n + 1 :, n - m : n], lhs[n + 1 :, n:] = np.eye(m), -np.eye(m)
+    rhs = np.zeros(n + 1 + m)
+    rhs[n] = 1.0
+    steady, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
+    residual = np.abs(lhs @ steady - rhs).max()
+    if residual > 1e-9:
+        raise ValueError("the lateral model has no steady bank (inconsistent steady-state "
+                         f"equations, residual {residual:.3g})")  # fmt: skip
+    xi_ss, u_ss = steady[:n], steady[n:]
+    k, _, poles = control.dlqr(a, b, q, r * np.eye(m))
+    k = np.asarray(k)
+    k_v, k_t = elevator
+    gain = np.zeros((3, len(BANK_LQR_OBS)))
+    gain[:m, :n] = k
+    gain[:m, n] = -(u_ss + k @ xi_ss)  # LinearFeedback applies −gain
+    gain[2, n + 1], gain[2, n + 2] = k_v, -k_t
+    info = {"r": r, "steady_bank_per_unit_command": {"xi": xi_ss.tolist(), "u": u_ss.tolist()},
+            "closed_loop_eigenvalues": _complex_list(poles), "elevator": [k_v, k_t]}  # fmt: skip
+    return LinearFeedback(gain.tolist(), list(BANK_LQR_OBS), [0, 1, 2], info=info)
+
+
 #: the three-gain roll law's observations: φ, p (and the gains' names)
 ROLL_GAINS = ("k_aileron", "k_p", "k_rudder")
 #: its search grid per gain (observation units per unit deflection)
