@@ -21,7 +21,8 @@ task's settings (agents.policies.gust_references); PPO and SAC over every level 
 training aircraft (agents/hyperparams/v1-range, 5 seeds each), where shipped.
 
 Bank (BankTracking-v1, the maneuver task): the open loop; the two tuned bank-tracking laws
-(agents.classical: the medium and the hard design); PPO trained at the medium level on the
+(agents.classical: the medium and the hard design) and the bank LQR family r = 0.5, 1, 4
+(agents.pareto.bank_lqr_family); PPO trained at the medium level on the
 nominal aircraft (agents/hyperparams/v1); PPO, SAC and PPO with a 4-frame stack over every level
 and the nine training aircraft (agents/hyperparams/v1-range, v1-range-memory; 5 seeds each),
 where shipped.
@@ -96,7 +97,8 @@ STUDIES = {
                    "sac (whole range)": "sac_range-modal-reduced"},
                   RESULTS / "range_study_gust.json",
                   ROOT / "docs" / "figures" / "range_profiles_gust.png", "range-study-gust"),
-    "bank": Study("flexgym/BankTracking-v1", ("tuned-feedback", "tuned-feedback-hard"),
+    "bank": Study("flexgym/BankTracking-v1",
+                  ("tuned-feedback", "tuned-feedback-hard", "lqr r=0.5", "lqr r=1", "lqr r=4"),
                   {"ppo (medium, nominal)": "ppo-modal-reduced",
                    "ppo (whole range)": "ppo_range-modal-reduced",
                    "sac (whole range)": "sac_range-modal-reduced",

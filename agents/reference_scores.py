@@ -4,7 +4,8 @@ For every v1 task and level this flies the open loop and each reference controll
 (the classical designs of :data:`agents.policies.CLASSICAL` and ``V1_CLASSICAL``; for the roll
 task the LQR family r = 2, 4, 8 of agents/pareto.py as well; for the two gust tasks the LQG,
 robust LQG and MPC without preview of :func:`agents.policies.gust_references`, and for the
-turbulence task also the LQG designed for turbulence, agents/turbulence_lqg.py) on the
+turbulence task also the LQG designed for turbulence, agents/turbulence_lqg.py; for the bank
+task the bank LQR family r = 0.5, 1, 4 of agents/pareto.py) on the
 evaluation seeds
 (``EVAL_SEED + i``, disjoint from every design's and every RL run's seeds) at the fast fidelity
 (the v1 default, modal-reduced) through the native vector env, one episode per sub-env, and
@@ -21,7 +22,7 @@ from flexgym.envs.scores import REFERENCE_FILE
 
 from agents.batch_eval import episodes_cli, fly_batch, summary
 from agents.classical import BANK_ID, GLA_ID, ROLL_ID
-from agents.pareto import lqr_family
+from agents.pareto import bank_lqr_family, lqr_family
 from agents.policies import CLASSICAL, V1_CLASSICAL, classical_policy, gust_references
 from agents.study import EVAL_SEED
 
@@ -46,6 +47,9 @@ MODEL_BASED = {
     LATEST["RollRecovery"]: lambda: lqr_family((2.0, 4.0, 8.0)),
     LATEST["GustLoadAlleviation"]: gust_references,
     LATEST["GustLoadAlleviation-Turbulence"]: turbulence_references,
+    # the bank LQR's front is flat at r = 0.5-1 on the training seeds 0-11 (medium 712, hard
+    # 622-623) and falls off by r = 16 (696, 612); r = 0.0625 is unstable
+    LATEST["BankTracking"]: lambda: bank_lqr_family((0.5, 1.0, 4.0)),
 }
 LEVELS = ("easy", "medium", "hard")
 EPISODES = 30
