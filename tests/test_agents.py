@@ -445,3 +445,23 @@ def test_a_frame_stacked_policy_flies_as_it_was_validated(tmp_path):
     remembered = policy(obs)
     policy.reset()
     assert not np.array_equal(remembered, policy(obs))
+
+
+def test_every_committed_hyperparameter_entry_parses():
+    """Every entry of every RL-Zoo file under agents/hyperparams names a registered task and
+    parses (what agents.train would do before building anything): a typo in a shipped config
+    fails here, not hours into a training queue."""
+    import gymnasium as gym
+    import yaml
+
+    from agents.train import HYPERPARAMS, parse_hyperparams
+
+    files = sorted(HYPERPARAMS.rglob("*.yml"))
+    assert len(files) >= 8
+    for path in files:
+        for env_id, raw in yaml.safe_load(path.read_text()).items():
+            assert env_id in gym.registry, (path, env_id)
+            hp = parse_hyperparams(dict(raw))
+            assert hp["n_timesteps"] > 0 and hp["n_envs"] >= 1, (path, env_id)
+            if hp["native_vec_env"] and hp["env_kwargs"].get("randomize"):
+                assert hp["n_envs"] % 9 == 0, (path, env_id)  # every aircraft flown equally
