@@ -113,8 +113,8 @@ without preview (the default observations), at the weights chosen there on train
 designed on a model identified at the env's own settings (`agents/results/gust_model_v1.json`);
 the tuned five-gain bank-tracking laws (one per level) and the bank LQR family r = 0.5, 1, 4
 (agents/pareto.py: the roll LQR's identified lateral model with a steady-bank feedforward and
-the tuned law's elevator loop), which comes within 0.3-1.1 % of the tuned laws' returns and
-ties them on success. In turbulence the gust designs, weighted
+the tuned law's elevator loop), whose best member comes within about 1 % of the best tuned
+law's return at every level, with as many successes or more. In turbulence the gust designs, weighted
 for discrete gusts, lose: the LQG and the MPC score below the open loop at easy and medium,
 the robust LQG at easy, since their commands chatter (the LQG's action-rate cost, 0.08-0.10 per step, is
 its largest term at easy, where it also raises the root-moment cost above the open loop's:
