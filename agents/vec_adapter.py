@@ -4,11 +4,11 @@
 N aircraft in one compiled call (flexgym/envs/vector.py), but it is a Gymnasium ``VectorEnv``
 with next-step autoreset, and SB3 trains on its own ``VecEnv`` API with same-step autoreset: a
 finished sub-env is reset in the step that ends it, its last observation goes to
-``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]`` says whether the time limit
-ended it. :class:`BatchedVecEnv` does that translation, with a masked reset of the finished
-sub-envs (the native env's ``options["reset_mask"]``), so an SB3 algorithm sees exactly what
-it would see from a ``DummyVecEnv`` of the same single envs, info dicts included
-(tests/test_agents.py). It takes flexgym's sub-env info dicts as they are
+``info["terminal_observation"]``, and ``info["TimeLimit.truncated"]`` (in every step's info)
+says whether the time limit ended it. :class:`BatchedVecEnv` does that translation, with a
+masked reset of the finished sub-envs (the native env's ``options["reset_mask"]``), so an SB3
+algorithm sees exactly what it would see from a ``DummyVecEnv`` of the same single envs, info
+dicts included (tests/test_agents.py). It takes flexgym's sub-env info dicts as they are
 (``step_lists``/``reset_lists``) rather than Gymnasium's stacked arrays, which it would only
 split again: stacking and splitting took a fifth of a 36-env step
 (benchmarks/bench_training.py).
@@ -51,10 +51,11 @@ class BatchedVecEnv(VecEnv):
             obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
             infos = _split_infos(info, self.num_envs)
         done = terminated | truncated
+        for i, info in enumerate(infos):  # every step, as DummyVecEnv sets it
+            info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         if done.any():
             for i in np.flatnonzero(done):
                 infos[i]["terminal_observation"] = obs[i].copy()
-                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             reset = self.venv.reset_lists if self._lists else self.venv.reset
             fresh, _ = reset(options={"reset_mask": done})
             obs = np.where(done[:, None], fresh, obs)
