@@ -74,6 +74,19 @@ def env_alone(n_envs: int, stacked: bool = False, vector_steps: int = 300) -> fl
     return rate
 
 
+def _timed(function, timers: dict, key: str):
+    """``function`` that adds its wall time to ``timers[key]``."""
+
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return function(*args, **kwargs)
+        finally:
+            timers[key] += time.perf_counter() - t0
+
+    return timed
+
+
 def measure(n_envs: int, torch_threads: int, steps: int, stacked: bool = False) -> dict:
     import torch
     from stable_baselines3 import PPO
@@ -82,29 +95,11 @@ def measure(n_envs: int, torch_threads: int, steps: int, stacked: bool = False) 
     torch.set_num_threads(torch_threads)
     venv, hp = native_env(n_envs, stacked)
     timers = {"env": 0.0, "train": 0.0}
-    step_wait = venv.step_wait
-
-    def timed_step():
-        t0 = time.perf_counter()
-        try:
-            return step_wait()
-        finally:
-            timers["env"] += time.perf_counter() - t0
-
-    venv.step_wait = timed_step
+    venv.step_wait = _timed(venv.step_wait, timers, "env")
     env = VecNormalize(VecMonitor(venv), **hp["normalize"])
     algo = dict(hp["algo_kwargs"], n_steps=SAMPLES_PER_UPDATE // n_envs)
     model = PPO(hp["policy"], env, seed=0, verbose=0, device="cpu", **algo)
-    train = model.train
-
-    def timed_train():
-        t0 = time.perf_counter()
-        try:
-            return train()
-        finally:
-            timers["train"] += time.perf_counter() - t0
-
-    model.train = timed_train
+    model.train = _timed(model.train, timers, "train")
     model.learn(SAMPLES_PER_UPDATE)  # warm-up: kernels, first update
     timers.update(env=0.0, train=0.0)
     start = model.num_timesteps

@@ -33,13 +33,21 @@ def test_the_family_contains_the_shipped_lqr():
     np.testing.assert_allclose(family["lqr r=4"].gain, shipped.gain, rtol=1e-9, atol=1e-12)
 
 
-def test_a_stored_row_replays():
-    data = json.loads(OUT.read_text())
-    stored = data["levels"]["medium"]["lqr r=16"]
-    again = summary(fly_batch(TASK, lqr_family((16.0,))["lqr r=16"], data["episodes"],
-                              difficulty="medium"))  # fmt: skip
+@pytest.mark.parametrize(
+    "task, out, family, r",
+    [(TASK, OUT, lqr_family, 16.0), (BANK_ID, BANK_OUT, bank_lqr_family, 4.0)],
+    ids=["roll", "bank"],
+)
+def test_a_stored_row_replays(task, out, family, r):
+    if not out.exists():
+        pytest.skip(f"{out.name} not produced yet")
+    data = json.loads(out.read_text())
+    name = f"lqr r={r:g}"
+    stored = data["levels"]["medium"][name]
+    again = summary(fly_batch(task, family((r,))[name], data["episodes"], difficulty="medium"))
     assert again["mean_return"] == pytest.approx(stored["mean_return"], rel=1e-9)
     assert again["recovered"] == stored["recovered"]
+    assert again["success_rate"] == stored["success_rate"]
 
 
 def test_the_bank_lqr_holds_the_models_steady_bank_and_tracks_on_the_model():
@@ -69,14 +77,3 @@ def test_the_bank_models_steady_turn_is_the_flight_mechanics_one():
     r_turn = math.degrees(9.81 * phi / 30.0)  # deg/s, first order
     assert xi[2] * 10.0 == pytest.approx(r_turn, rel=0.10)  # r observed in units of 10 deg/s
     assert xi[2] > 0  # a right bank turns right
-
-
-def test_a_stored_bank_row_replays():
-    if not BANK_OUT.exists():
-        pytest.skip("pareto_bank.json not produced yet")
-    data = json.loads(BANK_OUT.read_text())
-    stored = data["levels"]["medium"]["lqr r=4"]
-    again = summary(fly_batch(BANK_ID, bank_lqr_family((4.0,))["lqr r=4"], data["episodes"],
-                              difficulty="medium"))  # fmt: skip
-    assert again["mean_return"] == pytest.approx(stored["mean_return"], rel=1e-9)
-    assert again["success_rate"] == stored["success_rate"]
