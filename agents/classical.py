@@ -389,22 +389,23 @@ BANK_LQR_OBS = (0, 2, 4, 5, 10, 11, 15, 7, 1)
 def bank_lqr(a, b, q, r: float, elevator: tuple[float, float]) -> LinearFeedback:
     """Bank-command tracking by LQR on the identified lateral model ξ_{k+1} = A ξ_k + B u_k of
     :func:`identify_lateral_model` (the roll task's, whose first six observations the bank task
-    shares): u = u_ss φ_c − K (ξ − ξ_ss φ_c), K = dlqr(A, B, Q, r·I), where (ξ_ss, u_ss) is
-    the model's steady bank per unit command (φ = 1, ξ = A ξ + B u, previous command = u;
-    on the shipped model a steady turn at 6.4 deg/s of yaw rate per 20 deg of bank, as
-    g tan φ / V gives 6.8, held by rudder into the turn). The elevator loop is the tuned bank
-    law's (``elevator`` = (k_V, k_θ) of :func:`bank_tracking_law`): the lateral model has no
-    airspeed or pitch. Observation units throughout."""
+    shares): u = u_ss φ_c − K (ξ − ξ_ss φ_c), K = dlqr(A, B, Q, r·I). (ξ_ss, u_ss) is a steady
+    bank of the model per unit command: ξ = A ξ + B u with φ = 1 (the model's last rows make the
+    previous command u). Two surfaces hold one bank, so these are a one-parameter family (rank 7
+    in 8 unknowns on the shipped model); the least-norm member is taken. On the shipped model it
+    turns at a yaw rate of 6.36 deg/s per 20 deg of bank, where flight mechanics gives
+    r = g sin φ cos θ / V, 6.54 to first order (tests/test_pareto.py). The elevator loop is the
+    tuned bank law's (``elevator`` = (k_V, k_θ) of :func:`bank_tracking_law`): the lateral model
+    has no airspeed or pitch. Observation units throughout."""
     import control
 
     a, b, q = np.asarray(a, float), np.asarray(b, float), np.asarray(q, float)
     n, m = b.shape
-    # [A − I, B; e_φ, 0; (0 | I on the previous commands), −I] [ξ; u] = [0; 1; 0]
-    lhs = np.zeros((n + 1 + m, n + m))
+    # [A − I, B; e_φ, 0] [ξ; u] = [0; 1]
+    lhs = np.zeros((n + 1, n + m))
     lhs[:n, :n], lhs[:n, n:] = a - np.eye(n), b
     lhs[n, 0] = 1.0
-    lhs[n + 1 :, n - m : n], lhs[n + 1 :, n:] = np.eye(m), -np.eye(m)
-    rhs = np.zeros(n + 1 + m)
+    rhs = np.zeros(n + 1)
     rhs[n] = 1.0
     steady, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
     residual = np.abs(lhs @ steady - rhs).max()

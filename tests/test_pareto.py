@@ -57,6 +57,12 @@ def test_the_bank_lqr_holds_the_models_steady_bank_and_tracks_on_the_model():
     xi, u = np.array(steady["xi"]), np.array(steady["u"])
     np.testing.assert_allclose(a @ xi + b @ u, xi, atol=1e-9)
     assert xi[0] == pytest.approx(1.0, abs=1e-12)
+    # two surfaces hold one bank: a one-parameter family, of which the least-norm member
+    n, m = b.shape
+    lhs = np.vstack([np.hstack([a - np.eye(n), b]), np.eye(1, n + m)])
+    assert np.linalg.matrix_rank(lhs) == n + m - 1
+    null = np.linalg.svd(lhs)[2][-1]
+    assert abs(null @ np.r_[xi, u]) < 1e-9  # no component along the family's direction
     # the linear closed loop on the model, one unit of bank commanded from level flight
     obs = np.zeros(19)
     obs[15] = 1.0  # φ_c / 20 deg
