@@ -105,15 +105,16 @@ def episodes_cli(doc: str, default: int, argv: list[str] | None = None, options=
     return args, provenance.start(ROOT, args.allow_dirty)
 
 
-def fly_levels(env_id: str, controllers: dict, levels, episodes: int):
+def fly_levels(env_id: str, controllers: dict, levels, episodes: int,
+               first_seed: int = EVAL_SEED):  # fmt: skip
     """Every controller at every level: {level: {name: summary}} and {level: {name: the
-    per-episode returns}}, one line printed per flown cell."""
+    per-episode returns}}, one line printed per flown cell (episodes from ``first_seed``)."""
     summaries: dict = {}
     returns: dict = {}
     for level in levels:
         summaries[level], returns[level] = {}, {}
         for name, policy in controllers.items():
-            runs = fly_batch(env_id, policy, episodes, difficulty=level)
+            runs = fly_batch(env_id, policy, episodes, first_seed, difficulty=level)
             s = summaries[level][name] = summary(runs)
             returns[level][name] = runs["return"]
             print(f"{level} {name}: return {s['mean_return']:.1f}, success "

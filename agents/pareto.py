@@ -17,7 +17,9 @@ flexgym/BankTracking-v1, at every level. Writes agents/results/pareto_bank.json 
 docs/figures/pareto_bank.png.
 
 Run: ``python -m agents.pareto [--task bank] [--replot]`` (about 5 minutes on 2 cores;
-``--replot`` redraws the figure from the committed results).
+``--replot`` redraws the figure from the committed results). ``--training-sweep`` flies the bank
+LQR sweep and the tuned laws on training seeds 0-11 instead (agents/results/
+pareto_bank_training.json), from which the bank task's reference r = 0.5, 1, 4 were chosen.
 """
 
 from __future__ import annotations
@@ -41,6 +43,9 @@ FIGURE = ROOT / "docs" / "figures" / "pareto_roll.png"
 BANK_OUT = RESULTS / "pareto_bank.json"
 BANK_FIGURE = ROOT / "docs" / "figures" / "pareto_bank.png"
 BANK_LEVELS = ("easy", "medium", "hard")
+#: the bank LQR sweep on training seeds (0 + i), from which the references' r were picked
+BANK_TRAINING_OUT = RESULTS / "pareto_bank_training.json"
+BANK_TRAINING_EPISODES = 12
 
 
 def lateral_model() -> tuple[LinearFeedback, np.ndarray, np.ndarray, np.ndarray]:
@@ -102,12 +107,24 @@ def main(argv: list[str] | None = None) -> None:
         ap.add_argument("--task", choices=("roll", "bank"), default="roll")
         ap.add_argument("--replot", action="store_true",
                         help="redraw the figure from the committed results")
+        ap.add_argument("--training-sweep", action="store_true",
+                        help="bank: the LQR sweep and the tuned laws on training seeds only "
+                             "(what the references' r are chosen from)")  # fmt: skip
 
     args, prov = episodes_cli(__doc__, EPISODES, argv, options)
     out, figure = (OUT, FIGURE) if args.task == "roll" else (BANK_OUT, BANK_FIGURE)
     if args.replot:
         plot(json.loads(out.read_text()), figure)
         print(f"wrote {figure}")
+        return
+    if args.training_sweep:
+        laws = {**bank_lqr_family(),
+                **{name: classical_policy(BANK_ID, name) for name in CLASSICAL[BANK_ID]}}
+        levels, _ = fly_levels(BANK_ID, laws, BANK_LEVELS, BANK_TRAINING_EPISODES, first_seed=0)
+        prov.write_json(BANK_TRAINING_OUT, {"task": BANK_ID, "fidelity": "modal-reduced",
+                                            "seeds": f"0..{BANK_TRAINING_EPISODES - 1}",
+                                            "r_sweep": list(R_SWEEP), "levels": levels})
+        print(f"wrote {BANK_TRAINING_OUT}")
         return
     if args.task == "roll":
         task, levels_flown = TASK, LEVELS
