@@ -47,8 +47,9 @@ MODEL_BASED = {
     LATEST["RollRecovery"]: lambda: lqr_family((2.0, 4.0, 8.0)),
     LATEST["GustLoadAlleviation"]: gust_references,
     LATEST["GustLoadAlleviation-Turbulence"]: turbulence_references,
-    # the bank LQR's front is flat at r = 0.5-1 on the training seeds 0-11 (medium 712, hard
-    # 622-623) and falls off by r = 16 (696, 612); r = 0.0625 is unstable
+    # the bank LQR's front on the training seeds 0-11 (agents/results/pareto_bank_training.json,
+    # python -m agents.pareto --training-sweep) is flat at r = 0.5-1 (medium 712, hard 622-623)
+    # and falls off by r = 16 (696, 612)
     LATEST["BankTracking"]: lambda: bank_lqr_family((0.5, 1.0, 4.0)),
 }
 LEVELS = ("easy", "medium", "hard")

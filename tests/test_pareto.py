@@ -83,3 +83,19 @@ def test_the_bank_models_steady_turn_is_the_flight_mechanics_one():
     r_turn = math.degrees(9.81 * phi / 30.0)  # deg/s, first order
     assert xi[2] * 10.0 == pytest.approx(r_turn, rel=0.10)  # r observed in units of 10 deg/s
     assert xi[2] > 0  # a right bank turns right
+
+
+def test_the_bank_references_are_the_top_of_the_training_sweep():
+    """The bank task's LQR references (agents.reference_scores) include the r with the best
+    medium + hard return on the training seeds, and none lies off the top of that sweep."""
+    from agents.pareto import BANK_TRAINING_OUT
+    from agents.reference_scores import MODEL_BASED
+
+    data = json.loads(BANK_TRAINING_OUT.read_text())
+    assert data["seeds"] == "0..11"  # training seeds: disjoint from the evaluation's 1000+
+    total = {name: sum(data["levels"][lv][name]["mean_return"] for lv in ("medium", "hard"))
+             for name in data["levels"]["medium"] if name.startswith("lqr")}  # fmt: skip
+    chosen = set(MODEL_BASED[BANK_ID]())
+    assert max(total, key=total.get) in chosen
+    best = max(total.values())
+    assert all(total[name] > best - 10.0 for name in chosen)  # within 1 % of the best
