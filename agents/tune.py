@@ -146,14 +146,17 @@ def main(argv: list[str] | None = None) -> None:
 
     def save(result: dict) -> None:  # after every trial: the search so far
         prov.write_json(out, result)
-        note = (f"agents.tune: best of {len(result['trials'])} of {a.trials} TPE trials x "
-                f"{a.steps} env steps on validation seeds (trial {result['best']['number']}, "
-                f"score {result['best']['score']:.1f}); see {out.name}")  # fmt: skip
-        path = write_entry(a.algo, a.env, result["best"]["entry"], note)
-        print(f"wrote {out} and {path}", flush=True)
+        print(f"wrote {out}", flush=True)
 
-    save(search(a.algo, a.env, a.trials, a.steps, a.base, validations=a.validations,
-                on_trial=save))
+    result = search(a.algo, a.env, a.trials, a.steps, a.base, validations=a.validations,
+                    on_trial=save)
+    save(result)
+    # the entry last: the hyperparameter file is source, and a change to it before the next
+    # trial's results were written would stamp them dirty (and stop the search)
+    note = (f"agents.tune: best of {len(result['trials'])} of {a.trials} TPE trials x "
+            f"{a.steps} env steps on validation seeds (trial {result['best']['number']}, "
+            f"score {result['best']['score']:.1f}); see {out.name}")  # fmt: skip
+    print(f"wrote {write_entry(a.algo, a.env, result['best']['entry'], note)}", flush=True)
 
 
 if __name__ == "__main__":

@@ -61,3 +61,30 @@ def test_search_writes_the_best_validation_trial_as_an_rl_zoo_entry(tmp_path, mo
     assert hp["algo_kwargs"]["n_steps"] == best["params"]["n_steps"]
     width = best["params"]["net_width"]
     assert hp["algo_kwargs"]["policy_kwargs"]["net_arch"]["pi"] == [width, width]
+
+
+def test_the_command_line_writes_the_entry_only_after_the_search(tmp_path, monkeypatch):
+    """The hyperparameter file is source (flexgym.provenance): written after a trial, it would
+    make the next trial's results refuse to write as dirty, which stopped the first bank
+    search after one trial. The results JSON is written after every trial, the entry once."""
+    import agents.tune as tune
+
+    events = []
+    best = {"number": 0, "score": 1.0, "entry": {"n_steps": 64}}
+
+    def fake_search(*args, on_trial, **kwargs):
+        for k in range(2):
+            on_trial({"trials": [{}] * (k + 1), "best": best})
+        events.append("search done")
+        return {"trials": [{}, {}], "best": best}
+
+    class Prov:
+        def write_json(self, path, data):
+            events.append(f"json {len(data['trials'])}")
+
+    monkeypatch.setattr(tune, "search", fake_search)
+    monkeypatch.setattr(tune, "RESULTS", tmp_path)
+    monkeypatch.setattr(tune.provenance, "start", lambda *a, **k: Prov())
+    monkeypatch.setattr(tune, "write_entry", lambda *a, **k: events.append("entry") or "yml")
+    tune.main(["--trials", "2"])
+    assert events == ["json 1", "json 2", "search done", "json 2", "entry"]
