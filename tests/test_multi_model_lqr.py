@@ -87,3 +87,24 @@ def test_the_committed_nominal_model_replays():
     for key in ("A", "B"):
         ref = np.array(committed[key])
         assert np.abs(np.array(fresh[key]) - ref).max() < 1e-8 * np.abs(ref).max()
+
+
+def test_committed_comparison_agrees_with_the_range_study_and_the_designs():
+    """agents/results/multi_model_lqr.json: its nominal family flew the range study's episodes
+    (agents/results/range_study.json, another commit and run: the same mean scores to 1e-12),
+    and its designs are today's (the same optimum cost to 1e-9)."""
+    import json
+
+    from agents.multi_model_lqr import family
+    from agents.study import RESULTS
+
+    data = json.loads((RESULTS / "multi_model_lqr.json").read_text())
+    study = json.loads((RESULTS / "range_study.json").read_text())["cells"]
+    for key, cell in data["cells"].items():
+        for name in ("lqr r=2", "lqr r=4", "lqr r=8"):
+            assert cell[name]["mean_score"] == pytest.approx(
+                np.mean(study[key][name]["scores"]), abs=1e-12)
+    for name, law in family().items():
+        r = name.split(" ")[1]
+        assert law.info["cost"] == pytest.approx(data["designs"][r]["multi_model"]["cost"],
+                                                 rel=1e-9)  # fmt: skip
