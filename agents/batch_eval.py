@@ -1,4 +1,5 @@
-"""Fly many evaluation episodes at once through a task's native vector env (the fast fidelities).
+"""Fly many evaluation episodes at once through a task's native vector env (the fast fidelities;
+the others through Gymnasium's SyncVectorEnv).
 
 One episode per sub-env, sub-env i from seed ``first_seed + i``; a controller is a callable
 obs -> action applied row by row (``None``: the open loop). Returns per-episode arrays: the
@@ -18,9 +19,12 @@ from agents.study import EVAL_SEED, RECOVERED_DEG
 
 
 def fly_batch(env_id: str, policy, episodes: int, first_seed: int = EVAL_SEED,
+              vectorization_mode: str = "vector_entry_point",
               **env_kwargs) -> dict[str, np.ndarray]:  # fmt: skip
-    """Per-episode results of ``policy`` on ``episodes`` sub-envs (see the module docstring)."""
-    venv = gym.make_vec(env_id, num_envs=episodes, vectorization_mode="vector_entry_point",
+    """Per-episode results of ``policy`` on ``episodes`` sub-envs (see the module docstring);
+    ``vectorization_mode="sync"`` flies them as Gymnasium's SyncVectorEnv (the nonlinear
+    aerodynamics, which have no native vector env)."""
+    venv = gym.make_vec(env_id, num_envs=episodes, vectorization_mode=vectorization_mode,
                         **env_kwargs)  # fmt: skip
     obs, info = venv.reset(seed=[first_seed + i for i in range(episodes)])
     n_act = venv.single_action_space.shape[0]
