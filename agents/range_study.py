@@ -17,8 +17,12 @@ or validation seed) at the fast fidelity through the native vector env:
 
 Gust (GustLoadAlleviation-v1): the open loop; the root-moment law and the tuned three-gain
 output feedback (agents.classical); the LQG, robust LQG and MPC without preview designed at the
-task's settings (agents.policies.gust_references); PPO and SAC over every level and the nine
-training aircraft (agents/hyperparams/v1-range, 5 seeds each), where shipped.
+task's settings (agents.policies.gust_references); PPO, SAC and PPO with a 4-frame stack over
+every level and the nine training aircraft (agents/hyperparams/v1-range, v1-range-memory; 5 seeds
+each), where shipped.
+
+Turbulence (GustLoadAlleviation-Turbulence-v1): the gust references and the LQG whose weights
+were searched in turbulence (agents.turbulence_lqg); the same three RL groups, where shipped.
 
 Bank (BankTracking-v1, the maneuver task): the open loop; the two tuned bank-tracking laws
 (agents.classical: the medium and the hard design) and the bank LQR family r = 0.5, 1, 4
@@ -41,8 +45,9 @@ next to pandas 3 (agents/report.py says why).
 
 Writes agents/results/range_study.json and docs/figures/range_profiles.png (gust:
 range_study_gust.json, range_profiles_gust.png; bank: range_study_bank.json,
-range_profiles_bank.png) and the docs table between the study's markers.
-Run: ``python -m agents.range_study [--task gust|bank]`` (roll: about 25 minutes on one core).
+range_profiles_bank.png; turbulence: range_study_turbulence.json, range_profiles_turbulence.png)
+and the docs table between the study's markers. Run: ``python -m agents.range_study [--task
+gust|bank|turbulence]`` (roll: about 25 minutes on one core).
 """
 
 from __future__ import annotations
@@ -94,9 +99,19 @@ STUDIES = {
     "gust": Study("flexgym/GustLoadAlleviation-v1",
                   ("root-moment", "tuned-feedback", "lqg", "lqg-robust", "mpc"),
                   {"ppo (whole range)": "ppo_range-modal-reduced",
-                   "sac (whole range)": "sac_range-modal-reduced"},
+                   "sac (whole range)": "sac_range-modal-reduced",
+                   "ppo with memory (whole range)": "ppo_range-memory-modal-reduced"},
                   RESULTS / "range_study_gust.json",
                   ROOT / "docs" / "figures" / "range_profiles_gust.png", "range-study-gust"),
+    "turbulence": Study("flexgym/GustLoadAlleviation-Turbulence-v1",
+                        ("root-moment", "tuned-feedback", "lqg", "lqg-robust", "mpc",
+                         "lqg-turbulence"),
+                        {"ppo (whole range)": "ppo_range-modal-reduced",
+                         "sac (whole range)": "sac_range-modal-reduced",
+                         "ppo with memory (whole range)": "ppo_range-memory-modal-reduced"},
+                        RESULTS / "range_study_turbulence.json",
+                        ROOT / "docs" / "figures" / "range_profiles_turbulence.png",
+                        "range-study-turbulence"),
     "bank": Study("flexgym/BankTracking-v1",
                   ("tuned-feedback", "tuned-feedback-hard", "lqr r=0.5", "lqr r=1", "lqr r=4"),
                   {"ppo (medium, nominal)": "ppo-modal-reduced",

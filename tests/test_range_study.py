@@ -19,7 +19,7 @@ COARSE = {"structure": "modal", "aero": "linear", "n_elements_semispan": 4,
           "max_episode_steps": 40}  # fmt: skip
 
 
-@pytest.mark.parametrize("study", ["roll", "gust", "bank"])
+@pytest.mark.parametrize("study", ["roll", "gust", "bank", "turbulence"])
 def test_committed_results_follow_from_their_episodes(study):
     st = STUDIES[study]
     if not st.out.exists():
@@ -41,7 +41,7 @@ def test_committed_results_follow_from_their_episodes(study):
         )
 
 
-@pytest.mark.parametrize("study", ["roll", "gust", "bank"])
+@pytest.mark.parametrize("study", ["roll", "gust", "bank", "turbulence"])
 def test_the_pipeline_flies_every_cell_on_its_aircraft(study, monkeypatch):
     import agents.range_study as range_study
 
@@ -68,7 +68,7 @@ def test_the_pipeline_flies_every_cell_on_its_aircraft(study, monkeypatch):
     assert set(flown) == {task}
 
 
-@pytest.mark.parametrize("study", ["roll", "gust", "bank"])
+@pytest.mark.parametrize("study", ["roll", "gust", "bank", "turbulence"])
 def test_the_docs_table_is_the_committed_results(study):
     from agents.range_study import doc_block, markdown_table
 

@@ -67,3 +67,24 @@ flexgym/GustLoadAlleviation-v1:
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+
+flexgym/GustLoadAlleviation-Turbulence-v1:
+  # the same in continuous turbulence (../v1-range/ppo.yml's entry with a 4-frame stack): the
+  # stack gives the trends of the load factor and the root moments, from which the policy can
+  # tell the turbulence's low-frequency part from the aircraft's own response
+  native_vec_env: true
+  frame_stack: 4
+  env_kwargs: "dict(difficulty='mixed', randomize='train')"
+  n_envs: 36
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"

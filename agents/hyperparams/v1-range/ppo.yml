@@ -62,3 +62,23 @@ flexgym/BankTracking-v1:
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+
+flexgym/GustLoadAlleviation-Turbulence-v1:
+  native_vec_env: true
+  # the gust entry's settings in continuous turbulence: every level (difficulty "mixed", sigma_w
+  # 0.5 / 1 / 2 m/s) and the nine training aircraft; 36 envs x 128 steps = 4608 samples per
+  # update (23 episodes of 200)
+  env_kwargs: "dict(difficulty='mixed', randomize='train')"
+  n_envs: 36
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"

@@ -63,3 +63,23 @@ flexgym/BankTracking-v1:
   gradient_steps: 2
   ent_coef: 'auto'
   policy_kwargs: "dict(net_arch=[64, 64])"
+
+flexgym/GustLoadAlleviation-Turbulence-v1:
+  # the gust entry's settings in continuous turbulence over the whole range
+  native_vec_env: true
+  env_kwargs: "dict(difficulty='mixed', randomize='train')"
+  n_envs: 9
+  # 2e5 steps = 1,000 episodes of 200 steps
+  n_timesteps: !!float 2e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  learning_starts: 5000
+  buffer_size: 200000
+  batch_size: 256
+  learning_rate: !!float 7.3e-4
+  gamma: 0.98
+  tau: 0.02
+  train_freq: 1
+  gradient_steps: 2
+  ent_coef: 'auto'
+  policy_kwargs: "dict(net_arch=[64, 64])"
