@@ -122,12 +122,17 @@ def search(algo: str, env_id: str, trials: int, steps: int, base: str | Path | N
 
 
 def write_entry(algo: str, env_id: str, entry: dict, note: str, folder: Path = TUNED) -> Path:
-    """The best trial as the task's entry of ``folder/<algo>.yml`` (other tasks' kept)."""
+    """The best trial as the task's entry of ``folder/<algo>.yml``, its ``note`` as a header
+    line ``# <env_id>: <note>`` (other tasks' entries and header lines kept)."""
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{algo}.yml"
-    table = yaml.safe_load(path.read_text()) if path.exists() else {}
+    text = path.read_text() if path.exists() else ""
+    table = yaml.safe_load(text) if text else {}
+    header = [line for line in text.splitlines() if line.startswith("#")
+              and not line.startswith(f"# {env_id}: ")]  # fmt: skip
     table[env_id] = entry
-    path.write_text(f"# {note}\n" + yaml.safe_dump(table, sort_keys=False))
+    lines = [*header, f"# {env_id}: {note}"]
+    path.write_text("\n".join(lines) + "\n" + yaml.safe_dump(table, sort_keys=False))
     return path
 
 

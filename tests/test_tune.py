@@ -88,3 +88,14 @@ def test_the_command_line_writes_the_entry_only_after_the_search(tmp_path, monke
     monkeypatch.setattr(tune, "write_entry", lambda *a, **k: events.append("entry") or "yml")
     tune.main(["--trials", "2"])
     assert events == ["json 1", "json 2", "search done", "json 2", "entry"]
+
+
+def test_entries_of_two_tasks_keep_both_notes(tmp_path):
+    for env_id, note in (("flexgym/RollRecovery-v1", "roll note"),
+                         ("flexgym/BankTracking-v1", "bank note"),
+                         ("flexgym/RollRecovery-v1", "roll again")):
+        path = write_entry("ppo", env_id, {"n_steps": 64}, note, folder=tmp_path)
+    text = path.read_text()
+    assert "# flexgym/BankTracking-v1: bank note" in text
+    assert "# flexgym/RollRecovery-v1: roll again" in text and "roll note" not in text
+    assert set(load_hyperparams("ppo", "flexgym/BankTracking-v1", path)) == {"n_steps"}
