@@ -27,9 +27,9 @@ were searched in turbulence (agents.turbulence_lqg); the same three RL groups, w
 Bank (BankTracking-v1, the maneuver task): the open loop; the two tuned bank-tracking laws
 (agents.classical: the medium and the hard design) and the bank LQR family r = 0.5, 1, 4
 (agents.pareto.bank_lqr_family); PPO trained at the medium level on the
-nominal aircraft (agents/hyperparams/v1); PPO, SAC and PPO with a 4-frame stack over every level
-and the nine training aircraft (agents/hyperparams/v1-range, v1-range-memory; 5 seeds each),
-where shipped.
+nominal aircraft (agents/hyperparams/v1); PPO, SAC, PPO with a 4-frame stack and the
+Optuna-tuned PPO over every level and the nine training aircraft (agents/hyperparams/v1-range,
+v1-range-memory, v1-tuned; 5 seeds each), where shipped.
 
 Cells: each level (easy, medium, hard) x the aircraft set: ``train`` (the nine training
 variants) and ``test`` (the eight held-out ones, each beyond its training range); sub-env i flies
@@ -117,7 +117,8 @@ STUDIES = {
                   {"ppo (medium, nominal)": "ppo-modal-reduced",
                    "ppo (whole range)": "ppo_range-modal-reduced",
                    "sac (whole range)": "sac_range-modal-reduced",
-                   "ppo with memory (whole range)": "ppo_range-memory-modal-reduced"},
+                   "ppo with memory (whole range)": "ppo_range-memory-modal-reduced",
+                   "ppo tuned (whole range)": "ppo_tuned-modal-reduced"},
                   RESULTS / "range_study_bank.json",
                   ROOT / "docs" / "figures" / "range_profiles_bank.png", "range-study-bank"),
 }  # fmt: skip
