@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))  # this checkout first
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout first
 
 from flexgym import provenance  # noqa: E402
 
