@@ -35,6 +35,11 @@ GLA_ID = "flexgym/GustLoadAlleviation-v0"
 LATERAL_OBS = (0, 2, 4, 5)  # φ, p, r, β in the roll task's observation vector
 LATERAL_ACTIONS = (0, 1)  # aileron, rudder
 DEG_PER_OBS = {"phi": 20.0, "p": 10.0, "r": 10.0, "beta": 20.0}
+#: the lateral model's state ξ (identify_lateral_model) in observation units, and where a law
+#: on it reads each entry in the roll task's observation vector
+LATERAL_STATES = ("phi/20deg", "p/(10deg/s)", "r/(10deg/s)", "beta/20deg", "aileron_prev",
+                  "rudder_prev")  # fmt: skip
+LATERAL_LQR_OBS = (*LATERAL_OBS, *(10 + i for i in LATERAL_ACTIONS))
 
 
 def _lateral(obs: np.ndarray) -> np.ndarray:
@@ -155,18 +160,11 @@ def design_roll_lqr(
         "closed_loop_eigenvalues": _complex_list(poles),
         "fidelity": fidelity,
         "fit": fit,
-        "states": [
-            "phi/20deg",
-            "p/(10deg/s)",
-            "r/(10deg/s)",
-            "beta/20deg",
-            "aileron_prev",
-            "rudder_prev",
-        ],
+        "states": list(LATERAL_STATES),
         "inputs": ["aileron", "rudder"],
     }
-    obs_index = [*LATERAL_OBS, *(10 + i for i in LATERAL_ACTIONS)]
-    return LinearFeedback(np.asarray(k).tolist(), obs_index, list(LATERAL_ACTIONS), info=info)
+    return LinearFeedback(np.asarray(k).tolist(), list(LATERAL_LQR_OBS), list(LATERAL_ACTIONS),
+                          info=info)  # fmt: skip
 
 
 def _complex_list(z) -> list[list[float]]:

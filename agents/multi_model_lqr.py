@@ -41,7 +41,13 @@ from pathlib import Path
 import numpy as np
 from flexgym.envs.base import TRAINING_VARIANTS, AircraftVariant
 
-from agents.classical import LATERAL_ACTIONS, LATERAL_OBS, LinearFeedback, identify_lateral_model
+from agents.classical import (
+    LATERAL_ACTIONS,
+    LATERAL_LQR_OBS,
+    LATERAL_STATES,
+    LinearFeedback,
+    identify_lateral_model,
+)
 from agents.fidelities import fidelity_kwargs
 from agents.policies import TRAINED
 
@@ -138,12 +144,11 @@ def load_models(path: Path = MODELS_FILE) -> list[tuple[np.ndarray, np.ndarray]]
 def family(r_values=(2.0, 4.0, 8.0), path: Path = MODELS_FILE) -> dict[str, LinearFeedback]:
     """name "lqr-mm r=<r>" -> the multi-model roll LQR on the committed models, for each r."""
     models = load_models(path)
-    obs_index = [*LATERAL_OBS, *(10 + i for i in LATERAL_ACTIONS)]
     laws = {}
     for r in r_values:
         k, info = design(models, r)
-        laws[f"lqr-mm r={r:g}"] = LinearFeedback(k.tolist(), obs_index, list(LATERAL_ACTIONS),
-                                                 info=info)  # fmt: skip
+        laws[f"lqr-mm r={r:g}"] = LinearFeedback(k.tolist(), list(LATERAL_LQR_OBS),
+                                                 list(LATERAL_ACTIONS), info=info)  # fmt: skip
     return laws
 
 
@@ -188,8 +193,7 @@ def main(argv: list[str] | None = None) -> None:
             print(m["variant"], "residual rms", np.round(m["fit"]["residual_rms"], 4), flush=True)
         MODELS_FILE.parent.mkdir(parents=True, exist_ok=True)
         prov.write_json(MODELS_FILE, {"task": TASK, "fidelity": a.fidelity, "difficulty": "easy",
-                                      "states": ["phi/20deg", "p/(10deg/s)", "r/(10deg/s)",
-                                                 "beta/20deg", "aileron_prev", "rudder_prev"],
+                                      "states": list(LATERAL_STATES),
                                       "inputs": ["aileron", "rudder"],
                                       "models": models})  # fmt: skip
         print(f"wrote {MODELS_FILE}")

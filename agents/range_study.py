@@ -145,15 +145,26 @@ def fly_cells(policies: dict, episodes_per_aircraft: int = PER_AIRCRAFT, levels=
             cells[key] = {}
             n = episodes_per_aircraft * len(variants)
             for name, policy in policies.items():
-                runs = fly_batch(task, policy, n, difficulty=level, randomize=aircraft,
-                                 **env_kwargs)  # fmt: skip
-                scores = [normalized_score(task, level, r) for r in runs["return"]]
-                cells[key][name] = {"summary": summary(runs), "scores": scores}
-                s = cells[key][name]["summary"]
-                print(f"{key} {name}: return {s['mean_return']:.1f}, score "
-                      f"{np.mean(scores):.3f}, success {s['success_rate']:.2f}",
-                      flush=True)  # fmt: skip
+                cells[key][name] = scored_cell(task, level, policy, n, f"{key} {name}",
+                                               randomize=aircraft, **env_kwargs)  # fmt: skip
     return cells
+
+
+def scored_cell(task: str, level: str, policy, episodes: int, label: str,
+                **env_kwargs) -> dict:  # fmt: skip
+    """{"summary", "scores"} of ``policy`` on the evaluation episodes of one cell (fly_batch's
+    episodes, each with its normalized score); one line printed under ``label``."""
+    runs = fly_batch(task, policy, episodes, difficulty=level, **env_kwargs)
+    scores = [normalized_score(task, level, r) for r in runs["return"]]
+    s = summary(runs)
+    print(f"{label}: return {s['mean_return']:.1f}, score {np.mean(scores):.3f}, success "
+          f"{s['success_rate']:.2f}", flush=True)  # fmt: skip
+    return {"summary": s, "scores": scores}
+
+
+def seeds_of(cells: dict, algo: str) -> list[str]:
+    """The controller names of an algorithm group's seeds ("<algo> seed<k>") in ``cells``."""
+    return sorted({n for c in cells.values() for n in c if n.startswith(algo + " seed")})
 
 
 def algorithm_statistics(cells: dict, references=REFERENCES, algorithms=ALGORITHMS) -> dict:
@@ -165,7 +176,7 @@ def algorithm_statistics(cells: dict, references=REFERENCES, algorithms=ALGORITH
     best_ref = {key: max(references, key=lambda r: np.mean(c[r]["scores"]))
                 for key, c in cells.items()}  # fmt: skip
     for algo in algorithms:
-        members = sorted({n for c in cells.values() for n in c if n.startswith(algo + " seed")})
+        members = seeds_of(cells, algo)
         if not members:
             continue
         per_cell, seed_means, ref_means, pooled = {}, [], [], []
@@ -265,6 +276,18 @@ def doc_block(text: str | None = None, marker: str = "range-study") -> str:
     return text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
 
 
+def write_doc_block(marker: str, table: str, doc: Path = DOC) -> bool:
+    """Replace the block between ``marker``'s markers of ``doc`` by ``table`` (False, and
+    nothing written, if the doc has no such markers)."""
+    text = doc.read_text()
+    begin, end = _markers(marker)
+    if begin not in text:
+        return False
+    head, rest = text.split(begin, 1)
+    doc.write_text(head + begin + "\n" + table + "\n" + end + rest.split(end, 1)[1])
+    return True
+
+
 def main(argv: list[str] | None = None) -> None:
     import json
 
@@ -285,12 +308,7 @@ def main(argv: list[str] | None = None) -> None:
                                                    study.algorithms)}  # fmt: skip
         prov.write_json(study.out, data)
     plot(data, study.figure)
-    text = DOC.read_text()
-    begin, end = _markers(study.marker)
-    if begin in text:  # the table between the markers, regenerated
-        head, rest = text.split(begin, 1)
-        DOC.write_text(head + begin + "\n" + markdown_table(data) + "\n" + end
-                       + rest.split(end, 1)[1])  # fmt: skip
+    write_doc_block(study.marker, markdown_table(data))
     written = "" if args.docs_only else f"{study.out}, "
     print(f"wrote {written}{study.figure} and the table of {DOC.name}")
 

@@ -30,13 +30,21 @@ import json
 from pathlib import Path
 
 import numpy as np
-from flexgym.envs.scores import normalized_score
 
-from agents.batch_eval import episodes_cli, fly_batch, summary
+from agents.batch_eval import episodes_cli
 from agents.fidelities import fidelity_kwargs
-from agents.range_study import LEVELS, STUDIES, Study, controllers
+from agents.range_study import (
+    LEVELS,
+    STUDIES,
+    Study,
+    controllers,
+    scored_cell,
+    seeds_of,
+    write_doc_block,
+)
+from agents.range_study import doc_block as _doc_block
 from agents.report import iqm_ci
-from agents.study import RESULTS, ROOT
+from agents.study import RESULTS
 
 COLUMNS = ("modal-reduced", "modal-linear", "mean-axes-linear", "modal-nonlinear",
            "mean-axes-nonlinear", "nonlinear-nonlinear")  # fmt: skip
@@ -45,7 +53,6 @@ FAST_COLUMNS = COLUMNS[:3]
 HOME = "modal-reduced"
 EPISODES = 30
 FOLDER = RESULTS / "transfer"
-DOC = ROOT / "docs" / "agents.md"
 
 
 def column_path(task: str, column: str, folder: Path = FOLDER) -> Path:
@@ -63,18 +70,10 @@ def fly_column(policies: dict, env_id: str, column: str, episodes: int = EPISODE
     for level in levels:
         cells[level] = {}
         for name, policy in policies.items():
-            runs = fly_batch(env_id, policy, episodes, difficulty=level,
-                             vectorization_mode=mode, **kw, **env_kwargs)  # fmt: skip
-            scores = [normalized_score(env_id, level, r) for r in runs["return"]]
-            cells[level][name] = {"summary": summary(runs), "scores": scores}
-            print(f"{column} {level} {name}: score {np.mean(scores):.3f}, success "
-                  f"{cells[level][name]['summary']['success_rate']:.2f}", flush=True)  # fmt: skip
+            cells[level][name] = scored_cell(env_id, level, policy, episodes,
+                                             f"{column} {level} {name}",
+                                             vectorization_mode=mode, **kw, **env_kwargs)
     return cells
-
-
-def members(cells: dict, algo: str) -> list[str]:
-    """The seeds of an algorithm group flown in a column's cells."""
-    return sorted({n for c in cells.values() for n in c if n.startswith(algo + " seed")})
 
 
 def statistics(columns: dict, study: Study) -> dict:
@@ -84,7 +83,7 @@ def statistics(columns: dict, study: Study) -> dict:
     for algo in study.algorithms:
         rows = {}
         for column, cells in columns.items():
-            seeds = members(cells, algo)
+            seeds = seeds_of(cells, algo)
             if not seeds:
                 continue
             per_level = {}
@@ -104,11 +103,16 @@ def statistics(columns: dict, study: Study) -> dict:
             algos[algo] = rows
     refs: dict = {}
     for name in ("open loop", *study.references):
-        refs[name] = {column: {"mean_score": float(np.mean(np.concatenate(
-            [c[name]["scores"] for c in cells.values()]))),
-            "success_rate": float(np.mean([c[name]["summary"]["success_rate"]
-                                           for c in cells.values()]))}
-            for column, cells in columns.items() if all(name in c for c in cells.values())}
+        refs[name] = {}
+        for column, cells in columns.items():
+            if not all(name in c for c in cells.values()):
+                continue
+            refs[name][column] = {
+                "mean_score": float(np.mean([x for c in cells.values()
+                                             for x in c[name]["scores"]])),
+                "success_rate": float(np.mean([c[name]["summary"]["success_rate"]
+                                               for c in cells.values()])),
+            }
     return {"algorithms": algos, "references": refs}
 
 
@@ -146,24 +150,9 @@ def markdown_table(columns: dict, study: Study) -> str:
     return "\n".join(lines)
 
 
-def _markers(task: str) -> tuple[str, str]:
-    return f"<!-- transfer-{task}:begin -->", f"<!-- transfer-{task}:end -->"
-
-
-def write_docs(task: str, text: str, doc: Path = DOC) -> bool:
-    """Replace the table between the task's markers (False if the doc has no markers)."""
-    begin, end = _markers(task)
-    body = doc.read_text()
-    if begin not in body:
-        return False
-    head, rest = body.split(begin, 1)
-    doc.write_text(head + begin + "\n" + text + "\n" + end + rest.split(end, 1)[1])
-    return True
-
-
-def doc_block(task: str, doc: Path = DOC) -> str:
-    begin, end = _markers(task)
-    return doc.read_text().split(begin, 1)[1].split(end, 1)[0].strip("\n")
+def doc_block(task: str) -> str:
+    """The task's transfer table in docs/agents.md (between ``transfer-<task>`` markers)."""
+    return _doc_block(marker=f"transfer-{task}")
 
 
 def _fly_and_write(task: str, column: str, episodes: int, prov) -> str:
@@ -202,8 +191,8 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"no column of {args.task} flown yet: run without --report-only")
     text = markdown_table(columns, STUDIES[args.task])
     print(text)
-    if write_docs(args.task, text):
-        print(f"wrote the table of {DOC.name}")
+    if write_doc_block(f"transfer-{args.task}", text):
+        print("wrote the table of docs/agents.md")
 
 
 if __name__ == "__main__":
